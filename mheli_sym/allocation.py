@@ -1,0 +1,65 @@
+"""Rotor effectiveness, the contribution matrix E and the allocation matrix D_s (eqs. 4, 5, 9).
+
+Conventions (MODEL-CONVENTIONS.md):
+
+- ``effectiveness(...)`` is the physical 6xN map from rotor thrusts T_i [N] to the body wrench, rows
+  ``Fx Fy Fz Mx My Mz`` in FRD [N, N m]. Column i is ``[a_i ; r_i x a_i - dir_i * (C_Q/K_T)_i * a_i]``
+  with a_i the unit thrust axis, r_i the rotor position and dir_i = +1 (CCW) or -1 (CW): the reaction
+  torque opposes the spin (PX4's ``-Cm*a*dir``). This is the paper's E_{6xN} with the arms folded in.
+- ``contribution_matrix`` is the 4xN sign pattern E (rows thrust-up, roll, pitch, yaw) with entries in
+  {-1, 0, 1}; the thrust row counts *upward* thrust (the model uses L_z = -sum e_1i T_i in NED).
+- ``derive_allocation`` gives D_s (Nx4, eq. 9): the pseudo-inverse of the thrust/roll/pitch/yaw rows of
+  the effectiveness, each column normalised so that its largest magnitude is 1.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+WRENCH_NAMES = ("Fx", "Fy", "Fz", "Mx", "My", "Mz")
+AXIS_NAMES = ("thrust", "roll", "pitch", "yaw")
+
+
+def effectiveness(
+    positions: np.ndarray, axes: np.ndarray, spins: np.ndarray, torque_ratios: np.ndarray
+) -> np.ndarray:
+    """Physical effectiveness (6, N): body wrench per newton of thrust of each rotor.
+
+    Parameters
+    ----------
+    positions : (N, 3) rotor positions in FRD [m].
+    axes : (N, 3) thrust directions in FRD (normalised here).
+    spins : (N,) +1 for CCW, -1 for CW (seen from above).
+    torque_ratios : (N,) C_Q / K_T [m].
+    """
+    positions = np.asarray(positions, dtype=float)
+    axes = np.asarray(axes, dtype=float)
+    a = axes / np.linalg.norm(axes, axis=1, keepdims=True)
+    moments = np.cross(positions, a) - (np.asarray(spins) * np.asarray(torque_ratios))[:, None] * a
+    return np.vstack([a.T, moments.T])
+
+
+def axis_effectiveness(eff6: np.ndarray) -> np.ndarray:
+    """The (4, N) rows thrust-up, roll, pitch, yaw of a 6xN effectiveness: [-Fz, Mx, My, Mz]."""
+    return np.vstack([-eff6[2], eff6[3], eff6[4], eff6[5]])
+
+
+def contribution_matrix(eff6: np.ndarray, rtol: float = 1e-9) -> np.ndarray:
+    """Sign pattern E (4, N) of the thrust-up/roll/pitch/yaw effectiveness, entries in {-1, 0, 1}."""
+    m = axis_effectiveness(eff6)
+    scale = np.max(np.abs(m), axis=1, keepdims=True)
+    scale[scale == 0] = 1.0
+    e = np.sign(m)
+    e[np.abs(m) <= rtol * scale] = 0.0
+    return e
+
+
+def derive_allocation(eff6: np.ndarray) -> np.ndarray:
+    """D_s (N, 4) of eq. (9) from the effectiveness: pinv of the 4 axis rows, columns max-normalised."""
+    m = axis_effectiveness(eff6)
+    ds = np.linalg.pinv(m)
+    col = np.max(np.abs(ds), axis=0)
+    col[col == 0] = 1.0
+    ds = ds / col
+    ds[np.abs(ds) < 1e-12] = 0.0
+    return ds

@@ -1,0 +1,25 @@
+"""synthesis: LTI robust-control design and certification (python-control objects in and out).
+
+Never imports ``mheli_sym``: it only sees linear systems. Public names are imported lazily.
+"""
+
+from __future__ import annotations
+
+import importlib
+from typing import Any
+
+# public name -> submodule that defines it
+_EXPORTS: dict[str, str] = {
+    "SynthesisError": "errors",
+    "InfeasibleError": "errors",
+    "SolverError": "errors",
+}
+
+__all__ = sorted(_EXPORTS)
+
+
+def __getattr__(name: str) -> Any:
+    module = _EXPORTS.get(name)
+    if module is None:
+        raise AttributeError(f"module 'synthesis' has no attribute {name!r}")
+    return getattr(importlib.import_module(f".{module}", __name__), name)
