@@ -13,6 +13,7 @@ _EXPORTS: dict[str, str] = {
     "SynthesisError": "errors",
     "InfeasibleError": "errors",
     "SolverError": "errors",
+    "hinfnorm": "norms", "h2norm": "norms", "sigma": "norms", "NormResult": "norms",
 }
 
 __all__ = sorted(_EXPORTS)
