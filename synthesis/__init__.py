@@ -14,6 +14,7 @@ _EXPORTS: dict[str, str] = {
     "InfeasibleError": "errors",
     "SolverError": "errors",
     "hinfnorm": "norms", "h2norm": "norms", "sigma": "norms", "NormResult": "norms",
+    "ncfsyn": "loopshaping", "ncfmargin": "loopshaping", "NcfResult": "loopshaping",
 }
 
 __all__ = sorted(_EXPORTS)

@@ -1,0 +1,516 @@
+"""Glover-McFarlane H-infinity loop shaping (normalised coprime factor robust stabilisation).
+
+Equation numbers refer to the reference paper (``/work/shared/reference-paper.md``, section 3.1):
+eq. (10) is the robust-stability condition ``||[I; K](I - G K)^-1 M~^-1||_inf <= gamma = 1/epsilon`` of the
+normalised left coprime factorisation ``G = M~^-1 N~``; eq. (11) defines ``S = (I + G_s K)^-1`` and
+``T = G_s K (I + G_s K)^-1``, i.e. NEGATIVE feedback. The formulas for plants with ``D != 0`` follow
+
+[1] S. Skogestad and I. Postlethwaite, *Multivariable Feedback Control*, 2nd ed., Wiley 2005,
+    section 9.4.1, eqs. (9.66)-(9.70) ("S&P" below), and
+[2] D. McFarlane and K. Glover, "A loop shaping design procedure using H-infinity synthesis",
+    IEEE Trans. Automatic Control 37(6), 759-769, 1992.
+
+Sign convention. The central controller of [1] eq. (9.70) (and MATLAB's ``ncfsyn``) is a
+POSITIVE-feedback controller ``u = +K_pos y``. This module returns controllers for NEGATIVE feedback
+``u = -K y`` (the paper's eq. (11)): ``Ks = -K_pos`` (its ``C`` and ``D`` matrices are negated) and
+``K = W1 Ks W2``. The shaped-plant stability margin is unchanged by the sign flip because
+``diag(I, -I)`` is unitary.
+
+Note that the paper writes ``G_s = W1 G W2``; with ``W1`` the pre-compensator (at the plant input) the
+product is ``G_s = W2 G W1`` in operator order, which is what is implemented.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import control
+import cvxpy as cp
+import numpy as np
+import scipy.linalg as sla
+
+from .errors import SolverError, SynthesisError
+from .norms import as_statespace, hinfnorm, is_stable, ss_data
+
+__all__ = ["NcfResult", "NcfMarginResult", "ncfsyn", "ncfmargin", "ncf_riccati"]
+
+_METHODS = ("riccati", "lmi")
+
+
+@dataclass(frozen=True)
+class NcfResult:
+    """Result of :func:`ncfsyn`.
+
+    Attributes
+    ----------
+    K : control.StateSpace
+        Final controller ``W1 Ks W2`` for NEGATIVE feedback ``u = -K y`` (inputs: plant outputs, outputs:
+        plant inputs, signal names copied from ``G``).
+    Ks : control.StateSpace
+        Controller of the shaped plant, negative feedback (``Ks = -K_pos`` of S&P eq. (9.70)).
+    Gs : control.StateSpace
+        Shaped plant ``W2 G W1``.
+    gamma_min : float
+        Optimal robust-stabilisation level ``sqrt(1 + lambda_max(X Z))`` (S&P eq. (9.69)); ``>= 1``.
+    epsilon : float
+        ``1 / gamma`` -- the normalised coprime stability margin achieved on the shaped plant.
+    epsilon_max : float
+        ``1 / gamma_min`` -- the best achievable margin.
+    gamma_design : float
+        ``factor * gamma_min``, the level the central controller is built for.
+    gamma : float
+        ACHIEVED ``||[I; Ks](I + Gs Ks)^-1 [I, Gs]||_inf``, computed by :func:`synthesis.norms.hinfnorm`.
+    peak_frequency : float
+        Frequency [rad/s] of that peak.
+    X, Z : numpy.ndarray, shape (n, n)
+        Stabilising solutions of the control and filter Riccati equations (S&P eqs. (9.67), (9.68)).
+    method : str
+        ``"riccati"`` or ``"lmi"``.
+    closed_loop_stable : bool
+        Whether the negative-feedback loop of ``G`` and ``K`` is internally stable.
+    info : dict
+        Diagnostics: Riccati residuals, LMI solver status / iterations when ``method="lmi"``.
+    """
+
+    K: control.StateSpace
+    Ks: control.StateSpace
+    Gs: control.StateSpace
+    gamma_min: float
+    epsilon: float
+    epsilon_max: float
+    gamma_design: float
+    gamma: float
+    peak_frequency: float
+    X: np.ndarray
+    Z: np.ndarray
+    method: str
+    closed_loop_stable: bool
+    info: dict = field(default_factory=dict)
+
+    def to_dict(self) -> dict[str, Any]:
+        """Scalars, matrices as lists and the controllers as ``{A, B, C, D, inputs, outputs}``."""
+        return {
+            "gamma_min": self.gamma_min,
+            "epsilon": self.epsilon,
+            "epsilon_max": self.epsilon_max,
+            "gamma_design": self.gamma_design,
+            "gamma": self.gamma,
+            "peak_frequency": self.peak_frequency,
+            "method": self.method,
+            "closed_loop_stable": self.closed_loop_stable,
+            "X": self.X.tolist(),
+            "Z": self.Z.tolist(),
+            "K": _ss_dict(self.K),
+            "Ks": _ss_dict(self.Ks),
+            "Gs": _ss_dict(self.Gs),
+            "info": {k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in self.info.items()},
+        }
+
+
+@dataclass(frozen=True)
+class NcfMarginResult:
+    """Normalised coprime factor stability margin ``b(G, K)`` (MATLAB ``ncfmargin``).
+
+    Attributes
+    ----------
+    margin : float
+        ``1 / ||[I; K](I + G K)^-1 [I, G]||_inf`` in [0, 1]; 0 when the loop is unstable.
+    frequency : float
+        Frequency [rad/s] where the margin is attained (``nan`` when the loop is unstable).
+    stable : bool
+        Internal stability of the loop.
+    feedback : str
+        ``"negative"`` or ``"positive"``.
+    """
+
+    margin: float
+    frequency: float
+    stable: bool
+    feedback: str
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain dictionary."""
+        return {"margin": self.margin, "frequency": self.frequency, "stable": self.stable,
+                "feedback": self.feedback}
+
+
+# --------------------------------------------------------------------------------------------------
+# small state-space helpers
+
+
+def _ss_dict(sys: control.StateSpace) -> dict[str, Any]:
+    A, B, C, D, dt = ss_data(sys)
+    return {"A": A.tolist(), "B": B.tolist(), "C": C.tolist(), "D": D.tolist(), "dt": dt,
+            "inputs": list(sys.input_labels), "outputs": list(sys.output_labels)}
+
+
+def _ss(A, B, C, D, inputs=None, outputs=None, states=None, name=None) -> control.StateSpace:
+    kw: dict[str, Any] = {}
+    if inputs is not None:
+        kw["inputs"] = list(inputs)
+    if outputs is not None:
+        kw["outputs"] = list(outputs)
+    if states is not None and np.shape(A)[0]:
+        kw["states"] = list(states)
+    if name is not None:
+        kw["name"] = name
+    n = np.shape(A)[0]
+    p, m = np.shape(D)
+    return control.StateSpace(np.reshape(A, (n, n)), np.reshape(B, (n, m)), np.reshape(C, (p, n)),
+                              np.reshape(D, (p, m)), **kw)
+
+
+def _series(*systems: control.StateSpace) -> tuple[np.ndarray, ...]:
+    """Matrices of the product ``systems[0] * systems[1] * ...`` (signal flows right to left)."""
+    A, B, C, D, _ = ss_data(systems[-1])
+    for s in reversed(systems[:-1]):
+        A2, B2, C2, D2, _ = ss_data(s)
+        if D2.shape[1] != D.shape[0]:
+            raise SynthesisError(
+                f"cannot cascade a system with {D2.shape[1]} inputs after one with {D.shape[0]} outputs"
+            )
+        n1, n2 = A.shape[0], A2.shape[0]
+        A = np.block([[A, np.zeros((n1, n2))], [B2 @ C, A2]])
+        B = np.vstack([B, B2 @ D])
+        C = np.hstack([D2 @ C, C2])
+        D = D2 @ D
+    return A, B, C, D
+
+
+def _lft_negative(G: control.StateSpace, K: control.StateSpace, sign: float = -1.0):
+    """Closed loop ``w = [w1; w2] -> z = [y; u]`` of ``y = G (u + w2) + w1``, ``u = sign * K y``.
+
+    Returns ``(A, B, C, D)``; for ``sign = -1`` the map is ``[I; -K](I + G K)^-1 [I, G]``.
+    Raises SynthesisError when the loop is ill-posed (``I - sign * D_K D_G`` singular).
+    """
+    Ag, Bg, Cg, Dg, _ = ss_data(G, "G")
+    Ak, Bk, Ck, Dk, _ = ss_data(K, "K")
+    p, m = Dg.shape
+    if Dk.shape != (m, p):
+        raise SynthesisError(f"K must have {p} inputs and {m} outputs to close the loop with G, got "
+                             f"{Dk.shape[1]} inputs and {Dk.shape[0]} outputs")
+    Ck, Dk = sign * Ck, sign * Dk
+    ng, nk = Ag.shape[0], Ak.shape[0]
+    Mmat = np.eye(m) - Dk @ Dg
+    if np.linalg.cond(Mmat) > 1e12:
+        raise SynthesisError("the feedback loop of G and K is ill-posed: I - D_K D_G is singular")
+    Minv = np.linalg.inv(Mmat)
+    # u = Minv (Dk Cg x + Ck xk + Dk w1 + Dk Dg w2)
+    Ux = Minv @ np.hstack([Dk @ Cg, Ck])
+    Uw = Minv @ np.hstack([Dk, Dk @ Dg])
+    # y = Cg x + Dg u + w1 + Dg w2
+    Yx = np.hstack([Cg, np.zeros((p, nk))]) + Dg @ Ux
+    Yw = np.hstack([np.eye(p), Dg]) + Dg @ Uw
+    A = np.block([[Ag, np.zeros((ng, nk))], [np.zeros((nk, ng)), Ak]])
+    A = A + np.vstack([Bg @ Ux, Bk @ Yx])
+    B = np.vstack([np.hstack([np.zeros((ng, p)), Bg]) + Bg @ Uw, Bk @ Yw])
+    C = np.vstack([Yx, Ux])
+    D = np.vstack([Yw, Uw])
+    return A, B, C, D
+
+
+def _as_lti(sys: Any, name: str) -> control.StateSpace:
+    """StateSpace from an LTI object, or a static gain given as a number or an array."""
+    if isinstance(sys, (int, float, np.integer, np.floating, list, np.ndarray)):
+        Dm = np.atleast_2d(np.asarray(sys, dtype=float))
+        if Dm.ndim != 2 or not np.all(np.isfinite(Dm)):
+            raise SynthesisError(f"{name}: a static gain must be a finite number or 2-D array")
+        return _ss(np.zeros((0, 0)), np.zeros((0, Dm.shape[1])), np.zeros((Dm.shape[0], 0)), Dm)
+    return as_statespace(sys, name)
+
+
+def _gap_peak(G: control.StateSpace, K: control.StateSpace, sign: float) -> tuple[float, float, bool]:
+    A, B, C, D = _lft_negative(G, K, sign)
+    if not is_stable(A):
+        return math.inf, math.nan, False
+    res = hinfnorm(_ss(A, B, C, D))
+    return float(res.value), float(res.peak_frequency), True
+
+
+# --------------------------------------------------------------------------------------------------
+# Riccati equations of the normalised coprime factorisation
+
+
+def ncf_riccati(A: np.ndarray, B: np.ndarray, C: np.ndarray, D: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Stabilising solutions ``X, Z`` of the NCF Riccati equations (S&P eqs. (9.67), (9.68)).
+
+    ``(A - B S^-1 D'C)' X + X (A - B S^-1 D'C) - X B S^-1 B' X + C' R^-1 C = 0`` and
+    ``(A - B S^-1 D'C) Z + Z (A - B S^-1 D'C)' - Z C' R^-1 C Z + B S^-1 B' = 0``,
+    with ``S = I + D'D`` and ``R = I + D D'``.
+
+    Parameters
+    ----------
+    A, B, C, D : numpy.ndarray, shapes (n, n), (n, m), (p, n), (p, m)
+        Realisation of the shaped plant.
+
+    Returns
+    -------
+    X, Z : numpy.ndarray, shape (n, n)
+
+    Raises
+    ------
+    SynthesisError
+        If ``(A, B)`` is not stabilisable or ``(C, A)`` not detectable (no stabilising solution).
+    """
+    p, m = D.shape
+    S = np.eye(m) + D.T @ D
+    R = np.eye(p) + D @ D.T
+    Abar = A - B @ np.linalg.solve(S, D.T @ C)
+    try:
+        X = sla.solve_continuous_are(Abar, B, C.T @ np.linalg.solve(R, C), S)
+        Z = sla.solve_continuous_are(Abar.T, C.T, B @ np.linalg.solve(S, B.T), R)
+    except (np.linalg.LinAlgError, ValueError) as exc:
+        raise SynthesisError(
+            "the shaped plant W2 G W1 has no normalised coprime factorisation: (A, B) must be "
+            f"stabilisable and (C, A) detectable (Riccati solver: {exc}); remove uncontrollable or "
+            "unobservable modes on the imaginary axis, e.g. use a minimal realisation of G and the weights"
+        ) from exc
+    X, Z = 0.5 * (X + X.T), 0.5 * (Z + Z.T)
+    ok = np.all(np.isfinite(X)) and np.all(np.isfinite(Z))
+    if ok:
+        ok = is_stable(Abar - B @ np.linalg.solve(S, B.T) @ X) and is_stable(
+            Abar - Z @ C.T @ np.linalg.solve(R, C))
+    if not ok:
+        raise SynthesisError(
+            "the shaped plant W2 G W1 has no normalised coprime factorisation: (A, B) must be "
+            "stabilisable and (C, A) detectable (the Riccati solutions found are not stabilising); remove "
+            "uncontrollable or unobservable modes on the imaginary axis, e.g. use a minimal realisation"
+        )
+    return X, Z
+
+
+def _riccati_residuals(A, B, C, D, X, Z) -> tuple[float, float]:
+    p, m = D.shape
+    S = np.eye(m) + D.T @ D
+    R = np.eye(p) + D @ D.T
+    Abar = A - B @ np.linalg.solve(S, D.T @ C)
+    rx = Abar.T @ X + X @ Abar - X @ B @ np.linalg.solve(S, B.T) @ X + C.T @ np.linalg.solve(R, C)
+    rz = Abar @ Z + Z @ Abar.T - Z @ C.T @ np.linalg.solve(R, C) @ Z + B @ np.linalg.solve(S, B.T)
+    scale_x = max(1.0, np.linalg.norm(X, 2)) ** 2
+    scale_z = max(1.0, np.linalg.norm(Z, 2)) ** 2
+    return float(np.linalg.norm(rx, 2) / scale_x), float(np.linalg.norm(rz, 2) / scale_z)
+
+
+def _max_ari_solution(Abar: np.ndarray, B: np.ndarray, Q: np.ndarray, S: np.ndarray) -> tuple[np.ndarray, dict]:
+    """Maximal solution of ``Abar'X + X Abar - X B S^-1 B' X + Q >= 0`` by an LMI (trace maximisation).
+
+    The stabilising solution of the Riccati equation is the maximal element of the set of solutions of
+    the Riccati inequality (Willems 1971), which by a Schur complement is the LMI
+    ``[[Abar'X + X Abar + Q, X B], [B'X, S]] >= 0``; for every feasible ``X``, ``X <= X_+``, so the
+    maximiser of ``trace(X)`` is ``X_+``. Solved by cvxpy + Clarabel after diagonal balancing of Abar.
+    """
+    n, m = B.shape
+    _, (scale, _perm) = sla.matrix_balance(Abar, permute=False, separate=True)
+    # x = T xb with T = diag(scale): Ab = T^-1 A T, Bb = T^-1 B, Qb = T Q T, X = T^-1 Xb T^-1
+    Ab = (Abar * scale[None, :]) / scale[:, None]
+    Bb = B / scale[:, None]
+    Qb = Q * scale[:, None] * scale[None, :]
+    qs = max(1.0, float(np.max(np.abs(Qb))))
+    Xv = cp.Variable((n, n), symmetric=True)
+    top = Ab.T @ Xv + Xv @ Ab + Qb / qs
+    M = cp.bmat([[top, Xv @ Bb], [Bb.T @ Xv, S / qs]])
+    prob = cp.Problem(cp.Maximize(cp.trace(Xv)), [0.5 * (M + M.T) >> 0])
+    try:
+        prob.solve(solver=cp.CLARABEL, tol_gap_abs=1e-9, tol_gap_rel=1e-9, tol_feas=1e-9,
+                   max_iter=500)
+    except cp.error.SolverError as exc:
+        raise SolverError(f"ncfsyn(method='lmi'): Clarabel failed on the Riccati-inequality LMI ({exc})",
+                          status="error") from exc
+    status = prob.status
+    if status not in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE) or Xv.value is None:
+        raise SolverError("ncfsyn(method='lmi'): the Riccati-inequality LMI was not solved; the shaped plant "
+                          "must be stabilisable and detectable", status=str(status))
+    Xb = qs * np.asarray(Xv.value)
+    X = Xb / scale[:, None] / scale[None, :]
+    iters = prob.solver_stats.num_iters if prob.solver_stats is not None else None
+    return 0.5 * (X + X.T), {"status": str(status), "iterations": iters}
+
+
+def _ncf_lmi(A, B, C, D) -> tuple[np.ndarray, np.ndarray, dict]:
+    p, m = D.shape
+    S = np.eye(m) + D.T @ D
+    R = np.eye(p) + D @ D.T
+    Abar = A - B @ np.linalg.solve(S, D.T @ C)
+    X, ix = _max_ari_solution(Abar, B, C.T @ np.linalg.solve(R, C), S)
+    Z, iz = _max_ari_solution(Abar.T, C.T, B @ np.linalg.solve(S, B.T), R)
+    return X, Z, {"lmi_X": ix, "lmi_Z": iz}
+
+
+# --------------------------------------------------------------------------------------------------
+# public API
+
+
+def _as_weight(W: Any, size: int, name: str, side: str) -> control.StateSpace:
+    if W is None:
+        return _ss(np.zeros((0, 0)), np.zeros((0, size)), np.zeros((size, 0)), np.eye(size))
+    if isinstance(W, (int, float, np.ndarray, list)):
+        Wm = np.atleast_2d(np.asarray(W, dtype=float))
+        if Wm.shape == (1, 1):
+            Wm = Wm[0, 0] * np.eye(size)
+        W = _ss(np.zeros((0, 0)), np.zeros((0, size)), np.zeros((Wm.shape[0], 0)), Wm)
+    Ws = as_statespace(W, name)
+    A, B, C, D, dt = ss_data(Ws, name)
+    if dt != 0:
+        raise SynthesisError(f"{name} must be continuous-time (dt = 0), got dt = {dt}")
+    if D.shape == (1, 1) and size > 1:  # SISO weight applied to every channel
+        k = size
+        Ws = _ss(np.kron(np.eye(k), A), np.kron(np.eye(k), B), np.kron(np.eye(k), C), np.kron(np.eye(k), D))
+        D = Ws.D
+    if D.shape != (size, size):
+        raise SynthesisError(
+            f"{name} must be square with {size} inputs and outputs (it acts at the plant {side}), "
+            f"got {D.shape[1]} inputs and {D.shape[0]} outputs"
+        )
+    return Ws
+
+
+def ncfsyn(G: Any, W1: Any = None, W2: Any = None, factor: float = 1.1, method: str = "riccati") -> NcfResult:
+    """Glover-McFarlane loop-shaping design (paper section 3.1, eq. (10); S&P section 9.4).
+
+    The shaped plant ``Gs = W2 G W1`` is robustly stabilised against normalised coprime factor
+    perturbations by the central controller of S&P eq. (9.70) at ``gamma = factor * gamma_min``.
+
+    Parameters
+    ----------
+    G : control.StateSpace or control.TransferFunction
+        Continuous-time plant, p outputs and m inputs (any ``D``).
+    W1 : StateSpace, TransferFunction, scalar or (m, m) array, optional
+        Pre-compensator (plant input side); a SISO weight is applied to every input. Default identity.
+    W2 : StateSpace, TransferFunction, scalar or (p, p) array, optional
+        Post-compensator (plant output side). Default identity.
+    factor : float
+        ``gamma / gamma_min``, must be > 1 (1.1 is the usual choice: 10 % sub-optimal).
+    method : {"riccati", "lmi"}
+        ``"riccati"``: X and Z from the algebraic Riccati equations (Hamiltonian/Schur method of scipy).
+        ``"lmi"``: X and Z as the maximal solutions of the Riccati inequalities, solved as LMIs by cvxpy
+        + Clarabel (an independent numerical route to gamma_min).
+
+    Returns
+    -------
+    NcfResult
+        ``K`` (negative feedback ``u = -K y``), ``Ks``, ``Gs``, ``gamma_min``, ``epsilon``, achieved
+        ``gamma``, ``X``, ``Z``.
+
+    Raises
+    ------
+    SynthesisError
+        Bad arguments, weights of the wrong size, or a shaped plant without a normalised coprime
+        factorisation (not stabilisable/detectable).
+    SolverError
+        ``method="lmi"`` and Clarabel did not solve the LMI.
+
+    Notes
+    -----
+    ``gamma_min = sqrt(1 + rho(X Z))`` (S&P eq. (9.69)); the central controller (S&P eq. (9.70)) is, for
+    positive feedback, ``A_c = A + B F + gamma^2 L'^-1 Z C'(C + D F)``, ``B_c = gamma^2 L'^-1 Z C'``,
+    ``C_c = B'X``, ``D_c = -D'`` with ``F = -S^-1 (D'C + B'X)`` and ``L = (1 - gamma^2) I + X Z``.
+    The returned ``Ks`` is ``(A_c, B_c, -C_c, -D_c)``: the same controller for negative feedback.
+
+    Examples
+    --------
+    S&P Example 9.3 (``G = 200/((10s+1)(0.05s+1)^2)``, ``W1 = (s+2)/s``): ``gamma_min = 2.34``.
+    """
+    if method not in _METHODS:
+        raise SynthesisError(f"method must be one of {_METHODS}, got {method!r}")
+    if not isinstance(factor, (int, float)) or not math.isfinite(factor) or factor <= 1.0:
+        raise SynthesisError(f"factor must be a finite number > 1 (gamma = factor * gamma_min), got {factor!r}")
+    Gss = as_statespace(G, "G")
+    _, _, _, Dg, dt = ss_data(Gss, "G")
+    if dt != 0:
+        raise SynthesisError(f"G must be continuous-time (dt = 0), got dt = {dt}")
+    p, m = Dg.shape
+    if p == 0 or m == 0:
+        raise SynthesisError(f"G must have at least one input and one output, got {m} inputs, {p} outputs")
+    W1s = _as_weight(W1, m, "W1", "input")
+    W2s = _as_weight(W2, p, "W2", "output")
+    in_names = list(Gss.input_labels)
+    out_names = list(Gss.output_labels)
+
+    A, B, C, D = _series(W2s, Gss, W1s)
+    n = A.shape[0]
+    if n == 0:
+        raise SynthesisError("the shaped plant W2 G W1 has no states; loop shaping needs a dynamic plant")
+    Gs = _ss(A, B, C, D, inputs=[f"{s}_s" for s in in_names], outputs=[f"{s}_s" for s in out_names],
+             name="Gs")
+
+    info: dict[str, Any] = {}
+    if method == "riccati":
+        X, Z = ncf_riccati(A, B, C, D)
+    else:
+        X, Z, info = _ncf_lmi(A, B, C, D)
+    rx, rz = _riccati_residuals(A, B, C, D, X, Z)
+    info["riccati_residual_X"] = rx
+    info["riccati_residual_Z"] = rz
+    lam = np.linalg.eigvals(X @ Z)
+    rho = float(np.max(np.abs(lam)))
+    gamma_min = math.sqrt(1.0 + rho)  # S&P eq. (9.69)
+    gamma = factor * gamma_min
+
+    # central controller, S&P eq. (9.70) (positive feedback)
+    S = np.eye(m) + D.T @ D
+    F = -np.linalg.solve(S, D.T @ C + B.T @ X)
+    Lm = (1.0 - gamma**2) * np.eye(n) + X @ Z
+    LtZC = np.linalg.solve(Lm.T, Z @ C.T)
+    Ac = A + B @ F + gamma**2 * LtZC @ (C + D @ F)
+    Bc = gamma**2 * LtZC
+    Cc = B.T @ X
+    Dc = -D.T
+    # negative feedback: Ks = -K_pos
+    Ks = _ss(Ac, Bc, -Cc, -Dc, inputs=list(Gs.output_labels), outputs=list(Gs.input_labels),
+             states=[f"xk{i + 1}" for i in range(n)], name="Ks")
+
+    Ak, Bk, Ck, Dk = _series(W1s, Ks, W2s)
+    K = _ss(Ak, Bk, Ck, Dk, inputs=out_names, outputs=in_names,
+            states=[f"xk{i + 1}" for i in range(Ak.shape[0])], name="K")
+
+    achieved, w_peak, stable_s = _gap_peak(Gs, Ks, -1.0)
+    if not stable_s:
+        raise SynthesisError(  # pragma: no cover - the central controller is stabilising by theory
+            "ncfsyn: the central controller does not stabilise the shaped plant (numerical failure); "
+            f"try a larger factor than {factor}"
+        )
+    Acl = _lft_negative(Gss, K, -1.0)[0]
+    return NcfResult(
+        K=K, Ks=Ks, Gs=Gs, gamma_min=gamma_min, epsilon=1.0 / achieved, epsilon_max=1.0 / gamma_min,
+        gamma_design=gamma, gamma=achieved, peak_frequency=w_peak, X=X, Z=Z, method=method,
+        closed_loop_stable=is_stable(Acl), info=info,
+    )
+
+
+def ncfmargin(G: Any, K: Any, feedback: str = "negative") -> NcfMarginResult:
+    """Normalised coprime stability margin ``b(G, K)`` (MATLAB ``ncfmargin`` definition).
+
+    ``b(G, K) = 1 / ||[I; K](I + G K)^-1 [I, G]||_inf`` for the negative-feedback loop ``u = -K y``
+    (MATLAB's default ``sign = -1``), and 0 when that loop is not internally stable. For a controller
+    in positive feedback (e.g. one from MATLAB's ``ncfsyn``) pass ``feedback="positive"``: the norm is
+    then that of ``[I; K](I - G K)^-1 [I, G]``.
+
+    Parameters
+    ----------
+    G : control.StateSpace or control.TransferFunction
+        Plant, p outputs, m inputs.
+    K : control.StateSpace or control.TransferFunction
+        Controller, p inputs, m outputs.
+    feedback : {"negative", "positive"}
+
+    Returns
+    -------
+    NcfMarginResult
+        ``margin`` in [0, 1], ``frequency`` [rad/s], ``stable``.
+
+    Examples
+    --------
+    MATLAB's documentation example: ``G = 4/(s - 0.001)``: ``K = 1`` gives 0.7069, ``K = 10`` gives 0.0995.
+    """
+    if feedback not in ("negative", "positive"):
+        raise SynthesisError(f"feedback must be 'negative' or 'positive', got {feedback!r}")
+    Gss = _as_lti(G, "G")
+    Kss = _as_lti(K, "K")
+    for name, s in (("G", Gss), ("K", Kss)):
+        if ss_data(s, name)[4] != 0:
+            raise SynthesisError(f"{name} must be continuous-time (dt = 0)")
+    peak, w, stable = _gap_peak(Gss, Kss, -1.0 if feedback == "negative" else 1.0)
+    return NcfMarginResult(margin=0.0 if not stable else 1.0 / peak, frequency=w, stable=stable,
+                           feedback=feedback)
