@@ -1,0 +1,213 @@
+"""Matplotlib figures of the paper study (Figs. 4, 5, 9, 11, 12 and the robustness maps).
+
+Figure numbers refer to the reference paper (``/work/shared/reference-paper.md``). Every function takes
+plain numpy data (frequencies in rad/s, magnitudes as linear gains, times in s, positions in m NED),
+draws one figure with the Agg backend and writes it atomically as PNG; it returns the path.
+"""
+
+from __future__ import annotations
+
+import io
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .report import write_atomic
+
+DPI = 110
+
+
+def _plt():
+    import matplotlib
+
+    matplotlib.use("Agg", force=False)
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def _db(x: np.ndarray) -> np.ndarray:
+    return 20.0 * np.log10(np.maximum(np.asarray(x, dtype=float), 1e-300))
+
+
+def save(fig: Any, path: str | Path) -> Path:
+    """Save a matplotlib figure as PNG atomically and close it."""
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=DPI, bbox_inches="tight")
+    _plt().close(fig)
+    return write_atomic(Path(path), buf.getvalue())
+
+
+def controller_reduction(omega: np.ndarray, full: np.ndarray, reduced: np.ndarray, path: str | Path, *,
+                         orders: tuple[int, int], title: str = "") -> Path:
+    """Fig. 4: singular values of the full and the reduced H-infinity controller.
+
+    Parameters
+    ----------
+    omega : (k,) [rad/s]; full, reduced : (k, m) singular values [-].
+    orders : (full order, reduced order).
+    """
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(7, 4.2))
+    for i in range(full.shape[1]):
+        ax.semilogx(omega, _db(full[:, i]), "b-", lw=1.6, label=f"full ({orders[0]} states)" if i == 0 else None)
+    for i in range(reduced.shape[1]):
+        ax.semilogx(omega, _db(reduced[:, i]), "r--", lw=1.2,
+                    label=f"reduced ({orders[1]} states)" if i == 0 else None)
+    ax.set_xlabel("frequency [rad/s]")
+    ax.set_ylabel("singular values [dB]")
+    ax.set_title(title or "Fig. 4: full vs reduced H-infinity loop-shaping controller")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend()
+    return save(fig, path)
+
+
+def loop_shape(omega: np.ndarray, sigma_s: np.ndarray, sigma_t: np.ndarray, bound: np.ndarray,
+               path: str | Path, *, title: str = "") -> Path:
+    """Fig. 5: sigma(S), sigma(T) and the robust stability bound 1/|V_hf| (eq. 18: sigma_max(T) below it).
+
+    Parameters
+    ----------
+    omega : (k,); sigma_s, sigma_t : (k, m) singular values; bound : (k,) 1/|V_hf(j omega)|.
+    """
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(7, 4.2))
+    for i in range(sigma_s.shape[1]):
+        ax.semilogx(omega, _db(sigma_s[:, i]), "b-", lw=1.2, label="sigma(S)" if i == 0 else None)
+    for i in range(sigma_t.shape[1]):
+        ax.semilogx(omega, _db(sigma_t[:, i]), "g-", lw=1.2, label="sigma(T)" if i == 0 else None)
+    ax.semilogx(omega, _db(bound), "k--", lw=1.5, label="1/|V_hf| (robust stability margin, eq. 18)")
+    ax.set_xlabel("frequency [rad/s]")
+    ax.set_ylabel("[dB]")
+    ax.set_title(title or "Fig. 5: H-infinity loop: sensitivities and robust stability margin")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=8)
+    return save(fig, path)
+
+
+def dob_loops(omega: np.ndarray, curves: Mapping[str, np.ndarray], path: str | Path, *,
+              title: str = "") -> Path:
+    """Fig. 9: frequency response (magnitude and phase) of DOB loops, e.g. with and without the lead.
+
+    Parameters
+    ----------
+    omega : (k,); curves : label -> (k,) complex frequency response of the loop (or a closed-loop map).
+    """
+    plt = _plt()
+    fig, (a1, a2) = plt.subplots(2, 1, figsize=(7, 6), sharex=True)
+    for label, h in curves.items():
+        h = np.asarray(h, dtype=complex)
+        a1.semilogx(omega, _db(np.abs(h)), lw=1.3, label=label)
+        a2.semilogx(omega, np.degrees(np.unwrap(np.angle(h))), lw=1.3, label=label)
+    a1.set_ylabel("magnitude [dB]")
+    a2.set_ylabel("phase [deg]")
+    a2.set_xlabel("frequency [rad/s]")
+    a1.set_title(title or "Fig. 9: roll-channel DOB loop with and without the lead compensator")
+    for a in (a1, a2):
+        a.grid(True, which="both", alpha=0.3)
+    a1.legend(fontsize=8)
+    return save(fig, path)
+
+
+def sensitivity_comparison(omega: np.ndarray, designs: Mapping[str, tuple[np.ndarray, np.ndarray]],
+                           bound: np.ndarray | None, path: str | Path, *, title: str = "") -> Path:
+    """Fig. 11: sigma_max(T) and sigma_max(S) of several designs.
+
+    Parameters
+    ----------
+    omega : (k,); designs : label -> (sigma_max(T), sigma_max(S)), each (k,); bound : (k,) 1/|V_hf| or None.
+    """
+    plt = _plt()
+    fig, (a1, a2) = plt.subplots(1, 2, figsize=(11, 4.2))
+    for label, (t, s) in designs.items():
+        a1.semilogx(omega, _db(t), lw=1.4, label=label)
+        a2.semilogx(omega, _db(s), lw=1.4, label=label)
+    if bound is not None:
+        a1.semilogx(omega, _db(bound), "k--", lw=1.2, label="1/|V_hf|")
+    a1.set_title("sigma_max(T)")
+    a2.set_title("sigma_max(S)")
+    for a in (a1, a2):
+        a.set_xlabel("frequency [rad/s]")
+        a.set_ylabel("[dB]")
+        a.grid(True, which="both", alpha=0.3)
+        a.legend(fontsize=8)
+    fig.suptitle(title or "Fig. 11: robust stability and tracking performance")
+    return save(fig, path)
+
+
+def tracking(flights: Mapping[str, Mapping[str, Any]], path: str | Path, *, title: str = "") -> Path:
+    """Fig. 12: circle tracking (path, attitude, cross-track error) of several flights.
+
+    Parameters
+    ----------
+    flights : label -> dict with ``t`` (K,), ``position`` (K, 3), ``reference`` (K, 3) NED [m],
+        ``attitude`` (K, 3) phi theta psi [rad], ``error`` (K,) cross-track error [m].
+    """
+    plt = _plt()
+    fig, axes = plt.subplots(2, 2, figsize=(12, 8.5))
+    ax_path, ax_err = axes[0]
+    ax_phi, ax_theta = axes[1]
+    first = True
+    for label, f in flights.items():
+        pos, ref = np.asarray(f["position"]), np.asarray(f["reference"])
+        if first:
+            ax_path.plot(ref[:, 1], ref[:, 0], "k--", lw=1.0, label="reference")
+            first = False
+        ax_path.plot(pos[:, 1], pos[:, 0], lw=1.2, label=label)
+        ax_err.plot(f["t"], f["error"], lw=1.1, label=label)
+        ax_phi.plot(f["t"], np.degrees(np.asarray(f["attitude"])[:, 0]), lw=1.0, label=label)
+        ax_theta.plot(f["t"], np.degrees(np.asarray(f["attitude"])[:, 1]), lw=1.0, label=label)
+    ax_path.set_xlabel("east [m]")
+    ax_path.set_ylabel("north [m]")
+    ax_path.set_aspect("equal", adjustable="datalim")
+    ax_path.set_title("path")
+    ax_err.set_title("cross-track error")
+    ax_err.set_ylabel("[m]")
+    ax_phi.set_title("roll phi")
+    ax_theta.set_title("pitch theta")
+    for a in (ax_phi, ax_theta):
+        a.set_ylabel("[deg]")
+    for a in (ax_err, ax_phi, ax_theta):
+        a.set_xlabel("t [s]")
+    for a in axes.ravel():
+        a.grid(True, alpha=0.3)
+        a.legend(fontsize=7)
+    fig.suptitle(title or "Fig. 12: circle tracking under load perturbation")
+    return save(fig, path)
+
+
+def robustness_maps(k_d: Sequence[float], omega_d: Sequence[float], maps: Mapping[str, np.ndarray],
+                    path: str | Path, *, title: str = "", vmax: float | None = None) -> Path:
+    """Robustness maps: max cross-track error over the (k_d, omega_d) grid, unbounded flights hatched.
+
+    Parameters
+    ----------
+    k_d : (n_k,) disturbance amplitudes [rad/s^2]; omega_d : (n_w,) frequency parameters of
+        ``k_d sin(pi omega_d t + 1)``.
+    maps : label -> (n_k, n_w) max cross-track error [m], ``inf`` (or nan) where the flight diverged.
+    """
+    plt = _plt()
+    from matplotlib.colors import LogNorm
+
+    k_d, omega_d = np.asarray(k_d, float), np.asarray(omega_d, float)
+    fig, axes = plt.subplots(1, len(maps), figsize=(5.6 * len(maps), 4.4), squeeze=False)
+    finite = np.concatenate([np.asarray(m, float)[np.isfinite(m)].ravel() for m in maps.values()] + [[1e-3]])
+    top = vmax if vmax is not None else max(float(finite.max()), 1e-2)
+    norm = LogNorm(vmin=max(min(float(finite[finite > 0].min()), top / 10), 1e-3), vmax=top)
+    for ax, (label, m) in zip(axes[0], maps.items(), strict=True):
+        m = np.asarray(m, dtype=float)
+        shown = np.where(np.isfinite(m), np.maximum(m, norm.vmin), np.nan)
+        im = ax.pcolormesh(omega_d, k_d, shown, norm=norm, cmap="viridis", shading="nearest")
+        bad = ~np.isfinite(m)
+        if bad.any():
+            ww, kk = np.meshgrid(omega_d, k_d)
+            ax.scatter(ww[bad], kk[bad], marker="x", color="red", s=30, label="unbounded")
+            ax.legend(fontsize=8, loc="upper right")
+        ax.set_xlabel("omega_d")
+        ax.set_ylabel("k_d [rad/s^2]")
+        ax.set_title(label)
+        fig.colorbar(im, ax=ax, label="max cross-track error [m]")
+    fig.suptitle(title or "Robustness to k_d sin(pi omega_d t + 1) on dp, dq (section 5)")
+    return save(fig, path)

@@ -1,0 +1,228 @@
+"""Writing the paper study's report: Markdown and self-contained HTML from one list of blocks.
+
+A report is a sequence of blocks (headings, paragraphs, tables, figures, preformatted text). The same
+blocks render to ``report.md`` (figures linked as PNG files beside it) and ``report.html`` (figures
+embedded as base64 data URIs, no external files). All files are written atomically (a unique temporary
+name in the target folder, then ``os.replace``).
+"""
+
+from __future__ import annotations
+
+import base64
+import html
+import json
+import math
+import os
+import tempfile
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from .errors import MheliError
+
+__all__ = ["Block", "Report", "ReportError", "write_atomic", "write_json"]
+
+
+def write_atomic(path: str | os.PathLike[str], data: str | bytes) -> Path:
+    """Write ``data`` to ``path`` through a unique temporary file in the same folder, then os.replace."""
+    path = Path(path)
+    mode = "wb" if isinstance(data, bytes) else "w"
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, mode) as fh:
+            fh.write(data)
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+    return path
+
+
+class ReportError(MheliError):
+    """A report cannot be written (the message names the file or block)."""
+
+
+@dataclass(frozen=True)
+class Block:
+    """One element of a report.
+
+    Attributes
+    ----------
+    kind : ``"h1"``, ``"h2"``, ``"h3"``, ``"p"``, ``"table"``, ``"figure"`` or ``"pre"``.
+    text : heading / paragraph / preformatted text, or the caption of a figure or table.
+    header : column names (table).
+    rows : table rows (cells are converted with ``str``; floats with 4 significant digits).
+    path : PNG file name relative to the report folder (figure).
+    """
+
+    kind: str
+    text: str = ""
+    header: tuple[str, ...] = ()
+    rows: tuple[tuple[Any, ...], ...] = ()
+    path: str = ""
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"kind": self.kind, "text": self.text, "header": list(self.header),
+                "rows": [list(map(_cell, r)) for r in self.rows], "path": self.path}
+
+
+def _cell(value: Any) -> str:
+    if isinstance(value, bool):
+        return "yes" if value else "no"
+    if isinstance(value, float):
+        if math.isnan(value):
+            return "n/a"
+        if math.isinf(value):
+            return "inf" if value > 0 else "-inf"
+        return f"{value:.4g}"
+    return str(value)
+
+
+def _md_escape(text: str) -> str:
+    return text.replace("|", "\\|").replace("\n", " ")
+
+
+@dataclass
+class Report:
+    """Builder of a report (mutable while it is assembled; rendering is pure).
+
+    Attributes
+    ----------
+    title : report title.
+    blocks : the blocks in order.
+    """
+
+    title: str
+    blocks: list[Block] = field(default_factory=list)
+
+    def heading(self, text: str, level: int = 2) -> None:
+        if level not in (1, 2, 3):
+            raise ReportError(f"heading level must be 1, 2 or 3, got {level!r}")
+        self.blocks.append(Block(f"h{level}", text))
+
+    def paragraph(self, text: str) -> None:
+        self.blocks.append(Block("p", text))
+
+    def preformatted(self, text: str) -> None:
+        self.blocks.append(Block("pre", text))
+
+    def table(self, header: Sequence[str], rows: Sequence[Sequence[Any]], caption: str = "") -> None:
+        rows_t = tuple(tuple(r) for r in rows)
+        for i, r in enumerate(rows_t):
+            if len(r) != len(header):
+                raise ReportError(f"table {caption!r}: row {i} has {len(r)} cells, header has {len(header)}")
+        self.blocks.append(Block("table", caption, tuple(header), rows_t))
+
+    def figure(self, path: str, caption: str) -> None:
+        self.blocks.append(Block("figure", caption, path=path))
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"title": self.title, "blocks": [b.to_dict() for b in self.blocks]}
+
+    # ---------------------------------------------------------------- rendering
+    def markdown(self) -> str:
+        """The report as GitHub-flavoured Markdown (figures as relative image links)."""
+        out = [f"# {self.title}", ""]
+        for b in self.blocks:
+            if b.kind in ("h1", "h2", "h3"):
+                out += ["#" * int(b.kind[1]) + " " + b.text, ""]
+            elif b.kind == "p":
+                out += [b.text, ""]
+            elif b.kind == "pre":
+                out += ["```", b.text, "```", ""]
+            elif b.kind == "table":
+                if b.text:
+                    out += [f"*{b.text}*", ""]
+                out.append("| " + " | ".join(_md_escape(h) for h in b.header) + " |")
+                out.append("|" + "|".join("---" for _ in b.header) + "|")
+                out += ["| " + " | ".join(_md_escape(_cell(c)) for c in r) + " |" for r in b.rows]
+                out.append("")
+            elif b.kind == "figure":
+                out += [f"![{_md_escape(b.text)}]({b.path})", "", f"*{b.text}*", ""]
+        return "\n".join(out)
+
+    def html(self, folder: str | Path) -> str:
+        """The report as one self-contained HTML page; figures read from ``folder`` and embedded."""
+        folder = Path(folder)
+        esc = html.escape
+        out = ["<!DOCTYPE html>", "<html lang=\"en\"><head><meta charset=\"utf-8\">",
+               f"<title>{esc(self.title)}</title>",
+               "<style>body{font-family:sans-serif;max-width:1100px;margin:2em auto;padding:0 1em}"
+               "table{border-collapse:collapse;margin:1em 0}td,th{border:1px solid #bbb;padding:3px 8px;"
+               "text-align:left;vertical-align:top}th{background:#eee}img{max-width:100%}"
+               "figcaption{font-style:italic;margin-bottom:1.5em}pre{background:#f6f6f6;padding:8px}"
+               "</style></head><body>", f"<h1>{esc(self.title)}</h1>"]
+        for b in self.blocks:
+            if b.kind in ("h1", "h2", "h3"):
+                out.append(f"<{b.kind}>{esc(b.text)}</{b.kind}>")
+            elif b.kind == "p":
+                out.append(f"<p>{esc(b.text)}</p>")
+            elif b.kind == "pre":
+                out.append(f"<pre>{esc(b.text)}</pre>")
+            elif b.kind == "table":
+                cap = f"<caption>{esc(b.text)}</caption>" if b.text else ""
+                head = "".join(f"<th>{esc(h)}</th>" for h in b.header)
+                body = "".join("<tr>" + "".join(f"<td>{esc(_cell(c))}</td>" for c in r) + "</tr>"
+                               for r in b.rows)
+                out.append(f"<table>{cap}<thead><tr>{head}</tr></thead><tbody>{body}</tbody></table>")
+            elif b.kind == "figure":
+                png = folder / b.path
+                try:
+                    data = base64.b64encode(png.read_bytes()).decode("ascii")
+                except OSError as exc:
+                    raise ReportError(f"figure {str(png)!r} cannot be embedded: {exc}") from exc
+                out.append(f"<figure><img alt=\"{esc(b.text)}\" src=\"data:image/png;base64,{data}\">"
+                           f"<figcaption>{esc(b.text)}</figcaption></figure>")
+        out.append("</body></html>")
+        return "\n".join(out)
+
+    def write(self, folder: str | Path, stem: str = "report") -> tuple[Path, Path]:
+        """Write ``stem.md`` and ``stem.html`` into ``folder`` atomically; returns both paths."""
+        folder = Path(folder)
+        md, page = folder / f"{stem}.md", folder / f"{stem}.html"
+        try:
+            write_atomic(md, self.markdown() + "\n")
+            write_atomic(page, self.html(folder) + "\n")
+        except OSError as exc:
+            raise ReportError(f"cannot write the report into {str(folder)!r}: {exc}") from exc
+        return md, page
+
+
+def _json_default(value: Any) -> Any:
+    import numpy as np
+
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if isinstance(value, np.generic):
+        return value.item()
+    if hasattr(value, "to_dict"):
+        return value.to_dict()
+    raise TypeError(f"not JSON serialisable: {type(value).__name__}")
+
+
+def _finite(value: Any) -> Any:
+    """Replace non-finite floats by None (strict JSON has no inf/nan) and tuples by lists."""
+    if isinstance(value, float):
+        return value if math.isfinite(value) else None
+    if isinstance(value, dict):
+        return {str(k): _finite(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_finite(v) for v in value]
+    return value
+
+
+def write_json(path: str | Path, data: Any) -> Path:
+    """Write ``data`` as strict JSON (non-finite numbers become null), atomically."""
+    path = Path(path)
+    text = json.dumps(_finite(json.loads(json.dumps(data, default=_json_default, allow_nan=True))),
+                      indent=2, allow_nan=False)
+    try:
+        write_atomic(path, text + "\n")
+    except OSError as exc:
+        raise ReportError(f"cannot write {str(path)!r}: {exc}") from exc
+    return path
