@@ -15,6 +15,7 @@ _EXPORTS: dict[str, str] = {
     "SolverError": "errors",
     "hinfnorm": "norms", "h2norm": "norms", "sigma": "norms", "NormResult": "norms",
     "ncfsyn": "loopshaping", "ncfmargin": "loopshaping", "NcfResult": "loopshaping",
+    "balred": "reduce", "ReductionResult": "reduce",
 }
 
 __all__ = sorted(_EXPORTS)
