@@ -14,6 +14,7 @@ _EXPORTS: dict[str, str] = {
     "InfeasibleError": "errors",
     "SolverError": "errors",
     "hinfnorm": "norms", "h2norm": "norms", "sigma": "norms", "NormResult": "norms",
+    "Certificate": "certify", "bounded_real_certificate": "certify", "certify_hinf": "certify", "verify_json": "certify", "solve_sdp": "lmi",
     "ncfsyn": "loopshaping", "ncfmargin": "loopshaping", "NcfResult": "loopshaping",
     "balred": "reduce", "ReductionResult": "reduce",
 }

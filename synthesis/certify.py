@@ -1,0 +1,570 @@
+"""Certificates of H-infinity bounds: bounded-real LMI solutions re-verified in numpy, JSON round trip.
+
+A :class:`Certificate` claims ``||G||_inf < gamma`` for the system ``(A, B, C, D)`` it stores and proves
+it with a decision matrix ``X > 0`` satisfying the bounded-real (or KYP) LMI of :mod:`synthesis.lmi`
+([3] Gahinet & Apkarian 1994, Lemma 2.1). Checking the claim needs only the stored numbers:
+:meth:`Certificate.verify` re-assembles the LMI in numpy (never calling the solver), scales it by a
+diagonal congruence, bounds the floating-point error of the assembly and requires the smallest
+eigenvalue of ``-M`` (and of ``X``) to exceed that bound. JSON certificates carry a SHA-256 digest of
+their content; :func:`verify_json` rejects one whose content (gamma, a matrix, ...) was changed.
+
+The certificates serve the paper's section 5 criteria: eq. (18) ``||V_hf T||_inf < 1`` and eq. (20)
+``||[V_hf T; rho V_lf S]||_inf < 1`` are certified with ``bounded_real_certificate(sys, 1.0)``.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+from dataclasses import asdict, dataclass, field
+from typing import Any
+
+import numpy as np
+
+from .errors import InfeasibleError, SolverError, SynthesisError
+from .lmi import LMI_KINDS, balancing_scaling, lmi_expression, lmi_matrix, solve_sdp
+from .norms import hinfnorm, is_stable, ss_data
+
+__all__ = [
+    "Certificate",
+    "VerificationResult",
+    "bounded_real_certificate",
+    "certify_hinf",
+    "verify_json",
+    "lmi_error_bound",
+]
+
+FORMAT = "synthesis.certificate"
+VERSION = 1
+_EPS = np.finfo(float).eps
+
+
+@dataclass(frozen=True)
+class VerificationResult:
+    """Outcome of an independent numpy re-check of a certificate.
+
+    Attributes
+    ----------
+    passed : bool
+        True iff every check passed.
+    reasons : tuple of str
+        Why it failed (empty when passed).
+    margin_lmi : float
+        Smallest eigenvalue of ``-M`` (``M`` the re-assembled LMI matrix, unscaled).
+    margin_x : float
+        Smallest eigenvalue of ``X`` (``inf`` for a static system).
+    scaled_margin_lmi, scaled_margin_x : float
+        The same after the diagonal (Jacobi) congruence ``D M D``, ``D = diag(|M_ii|^-1/2)``: the
+        quantities compared with ``tol`` (scale invariant, definiteness preserving).
+    error_bound_lmi : float
+        Bound on the floating-point error of the scaled assembly plus eigenvalue computation.
+    gamma : float
+        The certified bound.
+    kind : str
+        LMI kind.
+    """
+
+    passed: bool
+    reasons: tuple[str, ...]
+    margin_lmi: float
+    margin_x: float
+    scaled_margin_lmi: float
+    scaled_margin_x: float
+    error_bound_lmi: float
+    gamma: float
+    kind: str
+
+    def __bool__(self) -> bool:
+        return self.passed
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain dictionary."""
+        d = asdict(self)
+        d["reasons"] = list(self.reasons)
+        return d
+
+
+def _jacobi(M: np.ndarray) -> np.ndarray:
+    d = np.sqrt(np.abs(np.diag(M)))
+    d[d == 0] = 1.0
+    return 1.0 / d
+
+
+def lmi_error_bound(kind: str, A, B, C, D, X, gamma: float) -> np.ndarray:
+    """Elementwise bound on the rounding error of the assembled LMI matrix (same shape).
+
+    Products of k terms are bounded by ``(k + 2) eps |A|'|X|`` style terms (Higham, *Accuracy and
+    Stability of Numerical Algorithms*, eq. (3.13)); a safety factor of 4 is applied.
+    """
+    aA, aB, aC, aD, aX = (np.abs(np.asarray(v, dtype=float)) for v in (A, B, C, D, X))
+    n, m, p = aA.shape[0], aB.shape[1], aC.shape[0]
+    k = 4.0 * (n + m + p + 2) * _EPS
+    discrete = kind.endswith("_discrete")
+    if discrete:
+        E11 = aA.T @ aX @ aA + aX
+        E12 = aA.T @ aX @ aB
+        E22 = aB.T @ aX @ aB + abs(gamma) * np.eye(m)
+    else:
+        E11 = aA.T @ aX + aX @ aA
+        E12 = aX @ aB
+        E22 = abs(gamma) * np.eye(m)
+    if kind.startswith("kyp"):
+        E11 = E11 + aC.T @ aC
+        E12 = E12 + aC.T @ aD
+        E22 = E22 + aD.T @ aD + gamma**2 * np.eye(m)
+        return k * np.block([[E11, E12], [E12.T, E22]])
+    return k * np.block(
+        [[E11, E12, aC.T], [E12.T, E22, aD.T], [aC, aD, abs(gamma) * np.eye(p)]]
+    )
+
+
+def _as_matrix(value: Any, key: str, shape: tuple[int | None, int | None]) -> np.ndarray:
+    try:
+        arr = np.array(value, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise SynthesisError(f"certificate key {key!r} must be a matrix of numbers ({exc})") from exc
+    if arr.size == 0:
+        arr = arr.reshape(shape[0] or 0, shape[1] or 0)
+    if arr.ndim != 2:
+        raise SynthesisError(f"certificate key {key!r} must be a 2-D matrix, got {arr.ndim}-D")
+    for dim, want in zip(arr.shape, shape, strict=True):
+        if want is not None and dim != want:
+            raise SynthesisError(f"certificate key {key!r} has shape {arr.shape}, expected {shape}")
+    if not np.all(np.isfinite(arr)):
+        raise SynthesisError(f"certificate key {key!r} has non-finite entries")
+    return arr
+
+
+@dataclass(frozen=True, eq=False)
+class Certificate:
+    """Bounded-real certificate of ``||G||_inf < gamma``.
+
+    Attributes
+    ----------
+    kind : str
+        ``"bounded_real"`` or ``"kyp"`` (``"_discrete"`` suffix for discrete time), see :mod:`synthesis.lmi`.
+    A, B, C, D : numpy.ndarray
+        The certified system, shapes (n, n), (n, m), (p, n), (p, m), in the caller's coordinates.
+    gamma : float
+        The bound.
+    X : numpy.ndarray, shape (n, n)
+        Decision matrix (``X > 0``, LMI ``< 0``) in the caller's coordinates.
+    dt : float
+        Sample time [s] (0 for continuous time).
+    solver, status : str
+        Solver name and its status at issuance (``"analytic"`` for a static system).
+    iterations : int
+        Solver iterations.
+    margin_lmi, margin_x : float
+        Smallest eigenvalues of ``-M`` and of ``X`` at issuance (re-checked by :meth:`verify`).
+    scaling : tuple of float
+        Diagonal state scaling ``T`` used while solving (``X = T^-1 X_b T^-1``; recorded only).
+    norm : float
+        The H-infinity norm computed at issuance (``nan`` when not computed).
+    metadata : dict
+        Free JSON-compatible data (e.g. which criterion, eq. (18) or (20), is certified).
+    """
+
+    kind: str
+    A: np.ndarray
+    B: np.ndarray
+    C: np.ndarray
+    D: np.ndarray
+    gamma: float
+    X: np.ndarray
+    dt: float = 0.0
+    solver: str = ""
+    status: str = ""
+    iterations: int = 0
+    margin_lmi: float = math.nan
+    margin_x: float = math.nan
+    scaling: tuple[float, ...] = ()
+    norm: float = math.nan
+    metadata: dict[str, Any] = field(default_factory=dict)
+
+    # ---------------------------------------------------------------------------------------------
+    def lmi(self) -> np.ndarray:
+        """The LMI matrix re-assembled in numpy from the stored data."""
+        return lmi_matrix(self.kind, self.A, self.B, self.C, self.D, self.X, self.gamma)
+
+    def _margins(self) -> tuple[float, float, float, float, float]:
+        M = self.lmi()
+        raw_lmi = float(np.linalg.eigvalsh(-M)[0])
+        d = _jacobi(M)
+        Ms = M * d[:, None] * d[None, :]
+        Es = lmi_error_bound(self.kind, self.A, self.B, self.C, self.D, self.X, self.gamma)
+        Es = Es * d[:, None] * d[None, :]
+        dim = M.shape[0]
+        err = float(np.linalg.norm(Es, 2) + 4 * dim * _EPS * np.linalg.norm(Ms, 2))
+        scaled_lmi = float(np.linalg.eigvalsh(-Ms)[0])
+        n = self.X.shape[0]
+        if n == 0:
+            return raw_lmi, math.inf, scaled_lmi, math.inf, err
+        Xs = 0.5 * (self.X + self.X.T)
+        raw_x = float(np.linalg.eigvalsh(Xs)[0])
+        dx = _jacobi(Xs)
+        scaled_x = float(np.linalg.eigvalsh(Xs * dx[:, None] * dx[None, :])[0])
+        return raw_lmi, raw_x, scaled_lmi, scaled_x, err
+
+    def verify(self, tol: float = 1e-10) -> VerificationResult:
+        """Re-verify the certificate in numpy from its own data (independent of the solver).
+
+        Parameters
+        ----------
+        tol : float
+            Required margin of the scaled LMI (``lambda_min(-D M D) > error_bound + tol``) and of the
+            scaled ``X``; the scaled matrices have unit diagonal, so ``tol`` is relative.
+
+        Returns
+        -------
+        VerificationResult
+            ``passed`` and, if not, the reasons (asymmetric X, LMI not negative definite, X not
+            positive definite, margins that differ from the recorded ones, ...).
+        """
+        reasons: list[str] = []
+        if self.kind not in LMI_KINDS:
+            reasons.append(f"unknown kind {self.kind!r}")
+            nan = math.nan
+            return VerificationResult(False, tuple(reasons), nan, nan, nan, nan, nan, self.gamma, self.kind)
+        if not (math.isfinite(self.gamma) and self.gamma > 0):
+            reasons.append(f"gamma = {self.gamma} is not a positive finite number")
+        if self.kind.endswith("_discrete") != (self.dt > 0):
+            reasons.append(f"kind {self.kind!r} does not match the sample time dt = {self.dt}")
+        X = np.asarray(self.X, dtype=float)
+        if X.size and not np.allclose(X, X.T, rtol=0, atol=1e-12 * max(1.0, float(np.abs(X).max()))):
+            reasons.append("X is not symmetric")
+        raw_lmi, raw_x, s_lmi, s_x, err = self._margins()
+        if not s_lmi > err + tol:
+            reasons.append(
+                f"the LMI is not negative definite with margin: lambda_min(-M) = {raw_lmi:.3e} "
+                f"(scaled {s_lmi:.3e} <= error bound {err:.3e} + tol {tol:.1e})"
+            )
+        if not s_x > tol:
+            reasons.append(f"X is not positive definite: lambda_min(X) = {raw_x:.3e} (scaled {s_x:.3e})")
+        for name, claimed, now in (("margin_lmi", self.margin_lmi, raw_lmi), ("margin_x", self.margin_x, raw_x)):
+            if math.isnan(claimed):
+                continue
+            scale = max(abs(claimed), abs(now), 1e-300)
+            if math.isinf(claimed) != math.isinf(now) or (
+                math.isfinite(now) and abs(claimed - now) > 1e-6 * scale + 1e3 * err * max(1.0, scale)
+            ):
+                reasons.append(f"recorded {name} = {claimed:.6e} but the data give {now:.6e}")
+        return VerificationResult(
+            not reasons, tuple(reasons), raw_lmi, raw_x, s_lmi, s_x, err, float(self.gamma), self.kind
+        )
+
+    # ---------------------------------------------------------------------------------------------
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-compatible dictionary (without the digest)."""
+
+        def num(v: float) -> float | None:
+            return None if v is None or not math.isfinite(v) else float(v)
+
+        n, m, p = self.A.shape[0], self.B.shape[1], self.C.shape[0]
+        return {
+            "format": FORMAT,
+            "version": VERSION,
+            "kind": self.kind,
+            "dimensions": {"n": n, "m": m, "p": p},
+            "gamma": float(self.gamma),
+            "dt": float(self.dt),
+            "A": np.asarray(self.A, dtype=float).tolist(),
+            "B": np.asarray(self.B, dtype=float).tolist(),
+            "C": np.asarray(self.C, dtype=float).tolist(),
+            "D": np.asarray(self.D, dtype=float).tolist(),
+            "X": np.asarray(self.X, dtype=float).tolist(),
+            "solver": {"name": self.solver, "status": self.status, "iterations": int(self.iterations)},
+            "margin_lmi": num(self.margin_lmi),
+            "margin_x": num(self.margin_x),
+            "scaling": [float(v) for v in self.scaling],
+            "norm": num(self.norm),
+            "metadata": dict(self.metadata),
+        }
+
+    def to_json(self, *, indent: int | None = 1) -> str:
+        """JSON text with a ``digest`` (SHA-256 of the canonical content) for tamper detection."""
+        d = self.to_dict()
+        d["digest"] = _digest(d)
+        return json.dumps(d, indent=indent, allow_nan=False)
+
+    @classmethod
+    def from_dict(cls, d: Any) -> Certificate:
+        """Inverse of :meth:`to_dict` with validation (errors name the key)."""
+        if not isinstance(d, dict):
+            raise SynthesisError(f"certificate must be a JSON object, got {type(d).__name__}")
+        if d.get("format") != FORMAT:
+            raise SynthesisError(f"certificate key 'format' must be {FORMAT!r}, got {d.get('format')!r}")
+        if d.get("version") != VERSION:
+            raise SynthesisError(f"certificate key 'version' must be {VERSION}, got {d.get('version')!r}")
+        required = ("kind", "dimensions", "gamma", "dt", "A", "B", "C", "D", "X", "solver")
+        missing = [k for k in required if k not in d]
+        if missing:
+            raise SynthesisError(f"certificate is missing key(s) {', '.join(missing)}")
+        dims = d["dimensions"]
+        try:
+            n, m, p = int(dims["n"]), int(dims["m"]), int(dims["p"])
+        except (KeyError, TypeError, ValueError) as exc:
+            raise SynthesisError("certificate key 'dimensions' must hold integers n, m, p") from exc
+        if d["kind"] not in LMI_KINDS:
+            raise SynthesisError(f"certificate key 'kind' = {d['kind']!r} is not one of {LMI_KINDS}")
+        solver = d["solver"] if isinstance(d["solver"], dict) else {}
+
+        def num(key: str) -> float:
+            v = d.get(key)
+            if v is None:
+                return math.nan
+            try:
+                return float(v)
+            except (TypeError, ValueError) as exc:
+                raise SynthesisError(f"certificate key {key!r} must be a number, got {v!r}") from exc
+
+        meta = d.get("metadata", {})
+        if not isinstance(meta, dict):
+            raise SynthesisError("certificate key 'metadata' must be an object")
+        return cls(
+            kind=str(d["kind"]),
+            A=_as_matrix(d["A"], "A", (n, n)),
+            B=_as_matrix(d["B"], "B", (n, m)),
+            C=_as_matrix(d["C"], "C", (p, n)),
+            D=_as_matrix(d["D"], "D", (p, m)),
+            gamma=num("gamma"),
+            X=_as_matrix(d["X"], "X", (n, n)),
+            dt=num("dt"),
+            solver=str(solver.get("name", "")),
+            status=str(solver.get("status", "")),
+            iterations=int(solver.get("iterations", 0) or 0),
+            margin_lmi=num("margin_lmi"),
+            margin_x=math.inf if n == 0 else num("margin_x"),
+            scaling=tuple(float(v) for v in d.get("scaling", ())),
+            norm=num("norm"),
+            metadata=meta,
+        )
+
+    @classmethod
+    def from_json(cls, text: str) -> Certificate:
+        """Parse a certificate from JSON text (the digest is checked by :func:`verify_json`)."""
+        try:
+            d = json.loads(text)
+        except (TypeError, json.JSONDecodeError) as exc:
+            raise SynthesisError(f"certificate text is not valid JSON: {exc}") from exc
+        return cls.from_dict(d)
+
+
+def _digest(d: dict[str, Any]) -> str:
+    body = {k: v for k, v in d.items() if k != "digest"}
+    canon = json.dumps(body, sort_keys=True, separators=(",", ":"), allow_nan=False)
+    return "sha256:" + hashlib.sha256(canon.encode()).hexdigest()
+
+
+def verify_json(text: str, tol: float = 1e-10) -> VerificationResult:
+    """Verify a JSON certificate from the text alone.
+
+    Checks the content digest (a changed gamma, matrix or recorded margin is reported as tampering),
+    then re-verifies the LMI in numpy (:meth:`Certificate.verify`).
+
+    Parameters
+    ----------
+    text : str
+        Output of :meth:`Certificate.to_json`.
+    tol : float
+        Passed to :meth:`Certificate.verify`.
+
+    Returns
+    -------
+    VerificationResult
+        ``passed`` False with reasons for a tampered, inconsistent or invalid certificate.
+
+    Raises
+    ------
+    SynthesisError
+        If the text is not a certificate at all (invalid JSON, wrong format, missing keys).
+    """
+    try:
+        d = json.loads(text)
+    except (TypeError, json.JSONDecodeError) as exc:
+        raise SynthesisError(f"certificate text is not valid JSON: {exc}") from exc
+    cert = Certificate.from_dict(d)
+    res = cert.verify(tol)
+    reasons = list(res.reasons)
+    stored = d.get("digest")
+    if stored is None:
+        reasons.insert(0, "the certificate has no 'digest': its integrity cannot be checked")
+    elif stored != _digest(d):
+        reasons.insert(0, "content digest mismatch: the certificate was modified after it was issued")
+    if reasons == list(res.reasons):
+        return res
+    return VerificationResult(
+        False, tuple(reasons), res.margin_lmi, res.margin_x, res.scaled_margin_lmi,
+        res.scaled_margin_x, res.error_bound_lmi, res.gamma, res.kind,
+    )
+
+
+# --------------------------------------------------------------------------------------------------
+
+
+def bounded_real_certificate(
+    sys: Any,
+    gamma: float,
+    *,
+    form: str = "bounded_real",
+    margin: float = 1e-9,
+    solver: str = "CLARABEL",
+    metadata: dict[str, Any] | None = None,
+    **solver_options: Any,
+) -> Certificate:
+    """Certify ``||sys||_inf < gamma`` by solving the bounded-real (or KYP) LMI.
+
+    The system is first scaled by a diagonal (power-of-two) state similarity, the LMI
+    ``max t s.t. X_b >= t I, M(X_b) <= -t I`` is solved (the most central solution), and ``X`` is mapped
+    back exactly to the caller's coordinates and re-verified in numpy.
+
+    Parameters
+    ----------
+    sys : control.StateSpace or control.TransferFunction
+        Stable system (continuous, or discrete with the ``_discrete`` LMIs chosen automatically).
+    gamma : float
+        Bound to certify, must exceed the H-infinity norm.
+    form : {"bounded_real", "kyp"}
+        LMI form (see :mod:`synthesis.lmi`).
+    margin : float
+        Required scaled margin in :meth:`Certificate.verify` (``tol``).
+    solver : str
+        cvxpy solver (Clarabel by default).
+    metadata : dict, optional
+        Stored in the certificate.
+    **solver_options
+        Passed to :func:`synthesis.lmi.solve_sdp`.
+
+    Returns
+    -------
+    Certificate
+        A certificate that passes ``verify(tol=margin)``.
+
+    Raises
+    ------
+    InfeasibleError
+        If ``sys`` is unstable or ``gamma <= ||sys||_inf`` (the message gives the norm).
+    SolverError
+        If the solver fails, or its solution does not pass the numpy re-verification.
+    SynthesisError
+        For bad arguments.
+    """
+    if form not in ("bounded_real", "kyp"):
+        raise SynthesisError(f"form must be 'bounded_real' or 'kyp', got {form!r}")
+    try:
+        gamma = float(gamma)
+    except (TypeError, ValueError) as exc:
+        raise SynthesisError(f"gamma must be a positive number, got {gamma!r}") from exc
+    if not (math.isfinite(gamma) and gamma > 0):
+        raise SynthesisError(f"gamma must be a positive finite number, got {gamma}")
+    if not (isinstance(margin, (int, float)) and margin >= 0):
+        raise SynthesisError(f"margin must be a non-negative number, got {margin!r}")
+    A, B, C, D, dt = ss_data(sys)
+    kind = form + ("_discrete" if dt > 0 else "")
+    n = A.shape[0]
+    meta = dict(metadata or {})
+    if not is_stable(A, dt):
+        ev = np.linalg.eigvals(A)
+        worst = ev[np.argmax(ev.real)] if dt == 0 else ev[np.argmax(np.abs(ev))]
+        raise InfeasibleError(
+            f"sys is not stable (pole {worst:.6g}): no X > 0 satisfies the bounded-real LMI for any "
+            "gamma; stabilise the system first (e.g. close the loop)"
+        )
+    nr = hinfnorm(sys)
+    if gamma <= nr.value:
+        raise InfeasibleError(
+            f"gamma = {gamma:.10g} <= ||sys||_inf = {nr.value:.10g} (peak at {nr.peak_frequency:.6g} rad/s): "
+            f"the bounded-real LMI is infeasible; choose gamma > {nr.value:.10g}"
+        )
+    if n == 0:
+        cert = Certificate(kind, A, B, C, D, gamma, np.zeros((0, 0)), dt, "none", "analytic", 0,
+                           scaling=(), norm=nr.value, metadata=meta)
+        raw = float(np.linalg.eigvalsh(-cert.lmi())[0])
+        cert = _replace_margins(cert, raw, math.inf)
+        return _checked(cert, margin, "static system")
+    import cvxpy as cp
+
+    # state scaling T = c diag(t) (powers of two): balance A, then equalise ||B|| and ||C||
+    t = balancing_scaling(A)
+    Bt, Ct = B / t[:, None], C * t[None, :]
+    nb, nc = np.linalg.norm(Bt), np.linalg.norm(Ct)
+    if nb > 0 and nc > 0:
+        t = t * np.exp2(np.round(0.5 * np.log2(nb / nc)))
+    Ab = A * t[None, :] / t[:, None]
+    # normalise the bound to 1: G / gamma = (C / sqrt(gamma)) (sI - A)^-1 (B / sqrt(gamma)) + D / gamma;
+    # the LMIs of G / gamma at 1 are congruent to those of G at gamma with X = X_1 (bounded-real form)
+    # and X = gamma X_1 (KYP form)
+    rg = math.sqrt(gamma)
+    Bb = B / t[:, None] / rg
+    Cb = C * t[None, :] / rg
+    Db = D / gamma
+    Xb = cp.Variable((n, n), symmetric=True)
+    s = cp.Variable()
+    M = lmi_expression(kind, Ab, Bb, Cb, Db, Xb, 1.0)
+    dim = M.shape[0]
+    prob = cp.Problem(cp.Maximize(s), [Xb >> s * np.eye(n), M << -s * np.eye(dim), s <= 1.0])
+    what = f"{form} LMI at gamma = {gamma:.6g} (||sys||_inf = {nr.value:.6g})"
+    sol = solve_sdp(prob, solver=solver, what=what, **solver_options)
+    if s.value is None or Xb.value is None:
+        raise SolverError(f"{what}: the solver returned no solution", status=sol.status)
+    if float(s.value) <= 0:
+        raise InfeasibleError(
+            f"{what}: the best margin is {float(s.value):.3e} <= 0: gamma is too close to the norm for "
+            f"a numerically valid certificate; increase gamma (solver status: {sol.status})"
+        )
+    Xbv = 0.5 * (Xb.value + Xb.value.T)
+    X = Xbv / (t[:, None] * t[None, :])  # X = T^-1 X_b T^-1 (exact: powers of two)
+    if form == "kyp":
+        X = gamma * X
+    cert = Certificate(kind, A, B, C, D, gamma, X, dt, sol.solver, sol.status, sol.iterations,
+                       scaling=tuple(float(v) for v in t), norm=nr.value, metadata=meta)
+    raw_lmi, raw_x, *_ = cert._margins()
+    cert = _replace_margins(cert, raw_lmi, raw_x)
+    return _checked(cert, margin, what)
+
+
+def _replace_margins(cert: Certificate, margin_lmi: float, margin_x: float) -> Certificate:
+    from dataclasses import replace
+
+    return replace(cert, margin_lmi=margin_lmi, margin_x=margin_x)
+
+
+def _checked(cert: Certificate, margin: float, what: str) -> Certificate:
+    res = cert.verify(tol=margin)
+    if not res.passed:
+        raise SolverError(
+            f"{what}: the solver's solution fails the numpy re-verification ({'; '.join(res.reasons)}); "
+            "increase gamma (a few percent above the norm) or reduce margin",
+            status=cert.status,
+        )
+    return cert
+
+
+def certify_hinf(
+    sys: Any, *, rel_margin: float = 1e-3, form: str = "bounded_real", **options: Any
+) -> Certificate:
+    """Compute ``||sys||_inf`` and certify ``||sys||_inf < gamma = norm * (1 + rel_margin)``.
+
+    Parameters
+    ----------
+    sys : control.StateSpace or control.TransferFunction
+        Stable system.
+    rel_margin : float
+        Relative back-off of the certified bound above the computed norm (> 0).
+    form : {"bounded_real", "kyp"}
+        LMI form.
+    **options
+        Passed to :func:`bounded_real_certificate`.
+
+    Returns
+    -------
+    Certificate
+    """
+    if not (isinstance(rel_margin, (int, float)) and rel_margin > 0):
+        raise SynthesisError(f"rel_margin must be a positive number, got {rel_margin!r}")
+    nr = hinfnorm(sys)
+    gamma = nr.value * (1.0 + rel_margin)
+    if gamma == 0.0:
+        gamma = float(rel_margin)
+    return bounded_real_certificate(sys, gamma, form=form, **options)

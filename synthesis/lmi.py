@@ -1,0 +1,346 @@
+"""LMI layer: cvxpy problems solved by Clarabel, bounded-real-lemma and KYP matrices.
+
+References (equation numbers refer to these):
+
+[1] S. Boyd, L. El Ghaoui, E. Feron, V. Balakrishnan, *Linear Matrix Inequalities in System and Control
+    Theory*, SIAM 1994, section 2.7.3 (bounded-real lemma, eq. (2.44) in the gamma-linear form used here).
+[2] A. Rantzer, "On the Kalman-Yakubovich-Popov lemma", Systems & Control Letters 28, 1996 (KYP form).
+[3] P. Gahinet and P. Apkarian, "A linear matrix inequality approach to H-infinity control",
+    Int. J. Robust Nonlinear Control 4, 1994, Lemma 2.1 (bounded-real lemma, continuous and discrete).
+
+The bounded-real lemma (continuous time): ``||C (sI - A)^-1 B + D||_inf < gamma`` and ``A`` Hurwitz iff
+there is ``X = X' > 0`` with::
+
+    M_brl(X) = [[A'X + XA,  XB,        C'      ],
+                [B'X,       -gamma I,  D'      ],      < 0                      (BRL, [3] Lemma 2.1)
+                [C,         D,         -gamma I]]
+
+and equivalently (Schur complement of the last block, X scaled by gamma) the KYP form::
+
+    M_kyp(X) = [[A'X + XA + C'C,  XB + C'D        ],
+                [B'X + D'C,       D'D - gamma^2 I ]] < 0.                       (KYP, [2])
+
+Discrete time (``x+ = A x + B u``): ``[[A'XA - X, A'XB, C'], [B'XA, B'XB - gamma I, D'], [C, D, -gamma I]]
+< 0`` and ``[[A'XA - X + C'C, A'XB + C'D], [B'XA + D'C, B'XB + D'D - gamma^2 I]] < 0``.
+
+The numpy assembly functions (``brl_matrix``, ``kyp_matrix``) are independent of cvxpy: the
+certificates are re-verified with them.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+from typing import Any
+
+import numpy as np
+import scipy.linalg as sla
+
+from .errors import InfeasibleError, SolverError, SynthesisError
+
+__all__ = [
+    "SdpSolution",
+    "solve_sdp",
+    "brl_matrix",
+    "kyp_matrix",
+    "lmi_matrix",
+    "brl_expression",
+    "kyp_expression",
+    "lmi_expression",
+    "balancing_scaling",
+    "LMI_KINDS",
+]
+
+#: supported LMI kinds (continuous "bounded_real"/"kyp" and their discrete-time versions)
+LMI_KINDS = ("bounded_real", "kyp", "bounded_real_discrete", "kyp_discrete")
+
+# Clarabel status -> (category, advice)
+_CLARABEL_ADVICE = {
+    "Solved": ("solved", ""),
+    "AlmostSolved": (
+        "inaccurate",
+        "the solution meets only the reduced accuracy; rescale the problem, relax gamma or pass "
+        "accept_inaccurate=True",
+    ),
+    "PrimalInfeasible": ("infeasible", "relax the requirement (e.g. increase gamma)"),
+    "AlmostPrimalInfeasible": ("infeasible", "relax the requirement (e.g. increase gamma)"),
+    "DualInfeasible": ("unbounded", "add bounds on the decision variables"),
+    "AlmostDualInfeasible": ("unbounded", "add bounds on the decision variables"),
+    "MaxIterations": ("limit", "increase max_iter or improve the scaling of the data"),
+    "MaxTime": ("limit", "increase time_limit"),
+    "NumericalError": (
+        "error",
+        "the data are badly conditioned: balance/scale the system, back off gamma or reduce the "
+        "required margin",
+    ),
+    "InsufficientProgress": (
+        "error",
+        "the interior-point method stalled (usually gamma too close to optimal or a badly scaled "
+        "system): back off gamma by a few percent, balance the system, or reduce the required margin",
+    ),
+}
+
+
+@dataclass(frozen=True)
+class SdpSolution:
+    """Outcome of :func:`solve_sdp`.
+
+    Attributes
+    ----------
+    status : str
+        The solver's own status string (Clarabel: ``"Solved"``, ``"AlmostSolved"``, ...).
+    cvxpy_status : str
+        cvxpy's status (``"optimal"``, ``"optimal_inaccurate"``, ...).
+    solver : str
+        Solver name.
+    iterations : int
+        Interior-point iterations.
+    solve_time : float
+        Solver time [s].
+    objective : float
+        Optimal objective value (``nan`` for feasibility problems without solution).
+    """
+
+    status: str
+    cvxpy_status: str
+    solver: str
+    iterations: int
+    solve_time: float
+    objective: float
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain dictionary."""
+        return asdict(self)
+
+
+def solve_sdp(
+    problem: Any,
+    *,
+    solver: str = "CLARABEL",
+    accept_inaccurate: bool = False,
+    verbose: bool = False,
+    what: str = "LMI problem",
+    **solver_options: Any,
+) -> SdpSolution:
+    """Solve a cvxpy problem, mapping every solver outcome to a result or a clear error.
+
+    Parameters
+    ----------
+    problem : cvxpy.Problem
+        The (semidefinite) problem; on success its variables hold the solution.
+    solver : str
+        cvxpy solver name, ``"CLARABEL"`` by default (``"SCS"`` also works, less accurately).
+    accept_inaccurate : bool
+        Accept Clarabel's ``"AlmostSolved"`` (cvxpy ``optimal_inaccurate``) instead of raising.
+    verbose : bool
+        Solver output.
+    what : str
+        Description used in error messages (e.g. ``"bounded-real LMI at gamma = 2"``).
+    **solver_options
+        Passed to the solver (Clarabel settings such as ``max_iter``, ``tol_gap_rel``).
+
+    Returns
+    -------
+    SdpSolution
+
+    Raises
+    ------
+    InfeasibleError
+        If the solver proves the problem infeasible (status names the solver's status).
+    SolverError
+        For any other failure (``status`` attribute = the solver's status, message says what to try).
+    """
+    import cvxpy as cp
+
+    if not isinstance(problem, cp.Problem):
+        raise SynthesisError(f"problem must be a cvxpy.Problem, got {type(problem).__name__}")
+    solver = str(solver).upper()
+    try:
+        data, chain, inverse_data = problem.get_problem_data(solver, verbose=False)
+        raw = chain.solver.solve_via_data(data, False, verbose, solver_options)
+        # the solver's own status is kept (cvxpy folds e.g. Clarabel's "InsufficientProgress" into
+        # "solver_error"); get_problem_data leaves the options of the inverse data unset
+        for inv in inverse_data:
+            if getattr(inv, "solver_options", ()) is None:
+                inv.solver_options = dict(solver_options)
+        problem.unpack_results(raw, chain, inverse_data)
+    except cp.error.SolverError as exc:
+        raise SolverError(f"{what}: solver {solver} failed ({exc})", status="SolverError") from exc
+    except cp.error.DCPError as exc:  # pragma: no cover - programming error in the caller's problem
+        raise SynthesisError(f"{what}: the problem is not a convex (DCP) problem: {exc}") from exc
+    except (TypeError, ValueError) as exc:
+        raise SolverError(
+            f"{what}: solver {solver} rejected the problem or its options ({exc}); check the solver "
+            "options (Clarabel settings: max_iter, tol_gap_abs, tol_gap_rel, tol_feas, ...)",
+            status="InvalidInput",
+        ) from exc
+    cvx_status = str(problem.status)
+    raw_status = _raw_status(raw, cvx_status)
+    stats = problem.solver_stats
+    iterations = int(getattr(stats, "num_iters", None) or getattr(raw, "iterations", 0) or 0)
+    solve_time = float(getattr(stats, "solve_time", None) or 0.0)
+    value = problem.value
+    objective = float(value) if value is not None and np.isfinite(value) else math.nan
+    sol = SdpSolution(raw_status, cvx_status, solver, iterations, solve_time, objective)
+    if cvx_status == cp.OPTIMAL:
+        return sol
+    category, advice = _CLARABEL_ADVICE.get(raw_status, ("error", "check the problem data"))
+    if cvx_status == cp.OPTIMAL_INACCURATE and accept_inaccurate:
+        return sol
+    if cvx_status in (cp.INFEASIBLE, cp.INFEASIBLE_INACCURATE) or category == "infeasible":
+        raise InfeasibleError(
+            f"{what}: the solver proved the LMIs infeasible after {iterations} iterations; "
+            f"{advice} (solver status: {raw_status})"
+        )
+    raise SolverError(
+        f"{what}: {solver} did not solve the problem after {iterations} iterations "
+        f"(cvxpy status {cvx_status}); {advice}",
+        status=raw_status,
+    )
+
+
+def _raw_status(raw: Any, cvx_status: str) -> str:
+    """The solver's own status string (Clarabel's ``DefaultSolution.status``), else cvxpy's status."""
+    status = getattr(raw, "status", None)
+    if status is None and isinstance(raw, dict):
+        info = raw.get("info")
+        status = info.get("status") if isinstance(info, dict) else raw.get("status")
+    if status is None:
+        return cvx_status
+    text = str(status)
+    return text.split(".")[-1] if "." in text else text
+
+
+# --------------------------------------------------------------------------------------------------
+# numpy assembly (used by the certificate re-verification; independent of cvxpy)
+
+
+def _check_shapes(A, B, C, D, X):
+    n = A.shape[0]
+    if A.shape != (n, n) or B.shape[0] != n or C.shape[1] != n or D.shape != (C.shape[0], B.shape[1]):
+        raise SynthesisError(
+            f"inconsistent system shapes A {A.shape}, B {B.shape}, C {C.shape}, D {D.shape}: expected "
+            "A (n, n), B (n, m), C (p, n), D (p, m)"
+        )
+    if X.shape != (n, n):
+        raise SynthesisError(f"X has shape {X.shape} but should be ({n}, {n})")
+
+
+def brl_matrix(A, B, C, D, X, gamma: float, *, discrete: bool = False) -> np.ndarray:
+    """Bounded-real-lemma matrix (``< 0`` certifies ``||G||_inf < gamma``), shape (n+m+p, n+m+p).
+
+    Parameters
+    ----------
+    A, B, C, D : numpy.ndarray
+        System matrices, shapes (n, n), (n, m), (p, n), (p, m).
+    X : numpy.ndarray, shape (n, n)
+        Symmetric decision matrix (``> 0``); it is symmetrised here.
+    gamma : float
+        Bound.
+    discrete : bool
+        Discrete-time version.
+    """
+    A, B, C, D, X = (np.asarray(v, dtype=float) for v in (A, B, C, D, X))
+    _check_shapes(A, B, C, D, X)
+    X = 0.5 * (X + X.T)
+    m, p = B.shape[1], C.shape[0]
+    if discrete:
+        M11 = A.T @ X @ A - X
+        M12 = A.T @ X @ B
+        M22 = B.T @ X @ B - gamma * np.eye(m)
+    else:
+        M11 = A.T @ X + X @ A
+        M12 = X @ B
+        M22 = -gamma * np.eye(m)
+    M = np.block([[M11, M12, C.T], [M12.T, M22, D.T], [C, D, -gamma * np.eye(p)]])
+    return 0.5 * (M + M.T)
+
+
+def kyp_matrix(A, B, C, D, X, gamma: float, *, discrete: bool = False) -> np.ndarray:
+    """KYP-form bounded-real matrix (``< 0`` certifies ``||G||_inf < gamma``), shape (n+m, n+m)."""
+    A, B, C, D, X = (np.asarray(v, dtype=float) for v in (A, B, C, D, X))
+    _check_shapes(A, B, C, D, X)
+    X = 0.5 * (X + X.T)
+    m = B.shape[1]
+    if discrete:
+        M11 = A.T @ X @ A - X + C.T @ C
+        M12 = A.T @ X @ B + C.T @ D
+        M22 = B.T @ X @ B + D.T @ D - gamma**2 * np.eye(m)
+    else:
+        M11 = A.T @ X + X @ A + C.T @ C
+        M12 = X @ B + C.T @ D
+        M22 = D.T @ D - gamma**2 * np.eye(m)
+    M = np.block([[M11, M12], [M12.T, M22]])
+    return 0.5 * (M + M.T)
+
+
+def lmi_matrix(kind: str, A, B, C, D, X, gamma: float) -> np.ndarray:
+    """Assemble the LMI matrix of a certificate ``kind`` (one of :data:`LMI_KINDS`)."""
+    if kind not in LMI_KINDS:
+        raise SynthesisError(f"unknown LMI kind {kind!r}; valid kinds: {', '.join(LMI_KINDS)}")
+    f = brl_matrix if kind.startswith("bounded_real") else kyp_matrix
+    return f(A, B, C, D, X, gamma, discrete=kind.endswith("_discrete"))
+
+
+# --------------------------------------------------------------------------------------------------
+# cvxpy expressions
+
+
+def brl_expression(A, B, C, D, X, gamma: float, *, discrete: bool = False):
+    """cvxpy expression of :func:`brl_matrix` for a cvxpy symmetric variable ``X``."""
+    import cvxpy as cp
+
+    m, p = B.shape[1], C.shape[0]
+    if discrete:
+        M11 = A.T @ X @ A - X
+        M12 = A.T @ X @ B
+        M22 = B.T @ X @ B - gamma * np.eye(m)
+    else:
+        M11 = A.T @ X + X @ A
+        M12 = X @ B
+        M22 = -gamma * np.eye(m)
+    M = cp.bmat([[M11, M12, C.T], [M12.T, M22, D.T], [C, D, -gamma * np.eye(p)]])
+    return 0.5 * (M + M.T)
+
+
+def kyp_expression(A, B, C, D, X, gamma: float, *, discrete: bool = False):
+    """cvxpy expression of :func:`kyp_matrix` for a cvxpy symmetric variable ``X``."""
+    import cvxpy as cp
+
+    m = B.shape[1]
+    if discrete:
+        M11 = A.T @ X @ A - X + C.T @ C
+        M12 = A.T @ X @ B + C.T @ D
+        M22 = B.T @ X @ B + D.T @ D - gamma**2 * np.eye(m)
+    else:
+        M11 = A.T @ X + X @ A + C.T @ C
+        M12 = X @ B + C.T @ D
+        M22 = D.T @ D - gamma**2 * np.eye(m)
+    M = cp.bmat([[M11, M12], [M12.T, M22]])
+    return 0.5 * (M + M.T)
+
+
+def lmi_expression(kind: str, A, B, C, D, X, gamma: float):
+    """cvxpy expression of the LMI ``kind`` (one of :data:`LMI_KINDS`)."""
+    if kind not in LMI_KINDS:
+        raise SynthesisError(f"unknown LMI kind {kind!r}; valid kinds: {', '.join(LMI_KINDS)}")
+    f = brl_expression if kind.startswith("bounded_real") else kyp_expression
+    return f(A, B, C, D, X, gamma, discrete=kind.endswith("_discrete"))
+
+
+def balancing_scaling(A: np.ndarray) -> np.ndarray:
+    """Diagonal state scaling ``t`` (powers of two, LAPACK ``gebal``) balancing the rows/columns of ``A``.
+
+    The balanced system is ``(T^-1 A T, T^-1 B, C T)`` with ``T = diag(t)``; a decision matrix
+    ``X_b`` of the balanced LMI maps back exactly (powers of two) to ``X = T^-1 X_b T^-1``, and the
+    LMI matrices are related by the congruence ``diag(T^-1, I, I)``, which preserves definiteness.
+
+    Returns
+    -------
+    numpy.ndarray, shape (n,)
+    """
+    n = A.shape[0]
+    if n == 0:
+        return np.ones(0)
+    _, (scale, _) = sla.matrix_balance(A, permute=False, separate=True)
+    return np.asarray(scale, dtype=float)
