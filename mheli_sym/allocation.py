@@ -63,3 +63,67 @@ def derive_allocation(eff6: np.ndarray) -> np.ndarray:
     ds = ds / col
     ds[np.abs(ds) < 1e-12] = 0.0
     return ds
+
+
+def uncontrollable_axis(eff6: np.ndarray, rtol: float = 1e-9) -> tuple[str | None, int]:
+    """First of thrust, roll, pitch, yaw that the rotors cannot command independently of the previous.
+
+    The four axis rows (thrust-up, roll, pitch, yaw) of the effectiveness are scaled to unit maximum
+    and added one at a time; the first row that does not raise the rank is the axis that cannot be
+    controlled independently (e.g. yaw when all rotors spin the same way: the yaw row is then a
+    multiple of the thrust row).
+
+    Parameters
+    ----------
+    eff6 : (6, N) effectiveness (see :func:`effectiveness`).
+    rtol : relative singular-value threshold of the rank test.
+
+    Returns
+    -------
+    axis : one of ``AXIS_NAMES`` or None when all four are controllable (rank 4).
+    rank : rank of the four axis rows.
+    """
+    m = axis_effectiveness(np.asarray(eff6, dtype=float))
+    scale = np.max(np.abs(m), axis=1, keepdims=True)
+    zero_rows = scale[:, 0] == 0
+    scale[zero_rows] = 1.0
+    m = m / scale
+    rank_total = int(np.linalg.matrix_rank(m, tol=rtol * max(1.0, np.sqrt(m.shape[1]))))
+    for j, axis in enumerate(AXIS_NAMES):
+        if zero_rows[j]:
+            return axis, rank_total
+        s = np.linalg.svd(m[: j + 1], compute_uv=False)
+        if s[-1] <= rtol * max(1.0, s[0]):
+            return axis, rank_total
+    return None, rank_total
+
+
+def allocation_violations(contribution: np.ndarray, d_s: np.ndarray) -> list[tuple[int, int, str]]:
+    """Entries of D_s (N, 4) that are not ``k_ji * e_ji`` with ``k_ji`` in (0, 1] (eq. 9).
+
+    Parameters
+    ----------
+    contribution : (4, N) E, entries in {-1, 0, 1}.
+    d_s : (N, 4) allocation matrix.
+
+    Returns
+    -------
+    list of ``(i, j, reason)`` with rotor index i and axis index j (0-based); empty when D_s has the
+    structure of eq. (9).
+    """
+    e = np.asarray(contribution, dtype=float).T
+    d = np.asarray(d_s, dtype=float)
+    out: list[tuple[int, int, str]] = []
+    for i in range(d.shape[0]):
+        for j in range(d.shape[1]):
+            val, sign = d[i, j], e[i, j]
+            if sign == 0:
+                if val != 0:
+                    out.append((i, j, f"is {val:g} but E has e = 0 there, so it must be 0"))
+            elif val == 0:
+                out.append((i, j, f"is 0, i.e. k = 0, but k must be in (0, 1] (e = {sign:+.0f})"))
+            elif np.sign(val) != sign:
+                out.append((i, j, f"is {val:g}: its sign is opposite to e = {sign:+.0f}"))
+            elif abs(val) > 1.0:
+                out.append((i, j, f"is {val:g}: k = |D_s| = {abs(val):g} is above 1"))
+    return out
