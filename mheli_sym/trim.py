@@ -1,0 +1,380 @@
+"""Trim points of the universal model: hover, constant body-rate rotation, steady flight.
+
+Equation numbers refer to the reference paper (../shared/reference-paper.md); the model is that of
+:mod:`mheli_sym.model` (section 2, eqs. 1-9, conventions of MODEL-CONVENTIONS.md).
+
+All trims keep the motor commands inside the allocation structure of eq. (9): ``U = D_s u`` with the
+four virtual inputs ``u = (uT, uphi, utheta, upsi)`` as unknowns, and the rotor speeds at their motor
+equilibrium ``w = motor_gain * U`` (eq. 8, so ``w_dot = 0`` exactly). For N = 4 this is the unique trim;
+for N > 4 it is the trim a virtual-input controller (``U = D_s u``) can hold without offset, and for the
+derived D_s (pseudo-inverse of the effectiveness) of a symmetric airframe it gives equal commands on
+identical rotors. The unknowns and equations are:
+
+- hover / steady flight at NED velocity v (:func:`trim_hover`, :func:`trim_flight`): unknowns
+  ``(phi, theta, u)`` (6), equations ``v_dot = 0`` and ``Omega_dot = 0`` (6) at ``Omega = 0``; the
+  attitude tilts to balance drag (eq. 6), wind and lateral forces of tilted rotors. Position and ``psi``
+  are given (default 0). With zero drag and no wind a flight trim is the hover trim, moving.
+- constant body rate (:func:`trim_rate`, the DOB linearisation point of section 3.2): unknowns ``u``
+  (4), equations ``Omega_dot = 0`` (I Omega_dot + Omega x I Omega = tau, eq. 3) and ``vz_dot = 0`` (the
+  collective holds altitude at that instant), at a given attitude and body rate. The body keeps rotating
+  (``eta_dot = R_hat^-1 Omega != 0``) and translation is not in equilibrium: the result says so and
+  reports both residuals.
+
+The square systems are solved by Newton's method with the exact CasADi Jacobian and a backtracking line
+search (least-squares steps where the Jacobian is rank deficient), started from the minimum-norm thrusts
+of the level airframe; steady flight uses continuation in the speed when the direct solve fails.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import casadi as ca
+import numpy as np
+
+from .allocation import axis_effectiveness
+from .errors import MheliError, TrimError
+
+_TOL = 1e-12          # Newton stopping tolerance on the equations [m/s^2, rad/s^2]
+_ACCEPT = 1e-9        # largest accepted trim residual
+_KINDS = ("hover", "rate", "flight")
+
+
+@dataclass(frozen=True)
+class OperatingPoint:
+    """A trim point of a :class:`~mheli_sym.model.UniversalModel`.
+
+    Attributes
+    ----------
+    kind : ``"hover"``, ``"rate"`` or ``"flight"``.
+    x : (12+N,) state, names ``info["state_names"]`` [SI units].
+    U : (N,) motor commands, in [0, 1].
+    u : (4,) virtual inputs ``uT uphi utheta upsi`` with ``U = D_s u`` (least squares on D_s; exact for
+        these trims, ``info["u_residual"]`` = ||D_s u - U||), or None.
+    d : (6,) disturbances ``dp dq dr wind_n wind_e wind_d``.
+    residual : float
+        Norm of the part of f(x, U, d) that this kind holds at equilibrium: all of f for hover; all but
+        the position rates (which equal the commanded velocity) for flight; for rate the norm of all of
+        f, which is NOT small (the attitude keeps changing): see ``residual_rotational``.
+    residual_rotational : float
+        Norm of ``(Omega_dot, w_dot)``, the rotational subsystem (p, q, r, w).
+    status : ``"converged"`` (a trim that fails raises :class:`~mheli_sym.errors.TrimError`).
+    message : str, what the point is (e.g. that the body keeps rotating).
+    info : dict
+        ``state_names``, ``input_names``, ``x_dot`` (full f), ``iterations``, ``solver``, ``u_residual``,
+        ``residual_translational`` (||v_dot||), the request (``velocity``, ``rates``, ...).
+    """
+
+    kind: str
+    x: np.ndarray
+    U: np.ndarray
+    u: np.ndarray | None
+    d: np.ndarray
+    residual: float
+    residual_rotational: float
+    status: str
+    message: str
+    info: dict[str, Any] = field(default_factory=dict)
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready dictionary (arrays as lists)."""
+
+        def plain(v: Any) -> Any:
+            if isinstance(v, np.ndarray):
+                return v.tolist()
+            if isinstance(v, np.generic):
+                return v.item()
+            if isinstance(v, dict):
+                return {k: plain(w) for k, w in v.items()}
+            if isinstance(v, list | tuple):
+                return [plain(w) for w in v]
+            return v
+
+        return {
+            "kind": self.kind, "x": plain(self.x), "U": plain(self.U),
+            "u": None if self.u is None else plain(self.u), "d": plain(self.d),
+            "residual": float(self.residual), "residual_rotational": float(self.residual_rotational),
+            "status": self.status, "message": self.message, "info": plain(self.info),
+        }
+
+
+# ------------------------------------------------------------------------------------------------
+def _finite(value: Any, name: str, size: int | None = None) -> np.ndarray:
+    try:
+        arr = np.asarray(value, dtype=float).reshape(-1)
+    except (TypeError, ValueError):
+        raise MheliError(f"{name} must be numeric, got {value!r}") from None
+    if size is not None and arr.size != size:
+        raise MheliError(f"{name} must have {size} entries, got {arr.size}")
+    if not np.all(np.isfinite(arr)):
+        raise MheliError(f"{name} must be finite, got {arr.tolist()}")
+    return arr
+
+
+def _scalar(value: Any, name: str) -> float:
+    return float(_finite(value, name, 1)[0])
+
+
+def _cache(model) -> dict:
+    cache = getattr(model, "_trim_cache", None)
+    if cache is None:
+        cache = {}
+        model._trim_cache = cache
+    return cache
+
+
+def _state(model, pos, vel, eta, omega, U) -> ca.SX:
+    gains = ca.DM(model.airframe.motor_gains)
+    return ca.vertcat(pos, vel, eta, omega, gains * U)  # w = motor_gain U: eq. (8) at rest
+
+
+def _level_function(model) -> ca.Function:
+    """(z = (phi, theta, u), par = (pos, vel, psi, d)) -> (g = (v_dot, Omega_dot), dg/dz)."""
+    cache = _cache(model)
+    if "level" not in cache:
+        z = ca.SX.sym("z", 6)
+        par = ca.SX.sym("par", 13)
+        U = ca.mtimes(ca.DM(model.allocation), z[2:6])
+        x = _state(model, par[0:3], par[3:6], ca.vertcat(z[0], z[1], par[6]), ca.DM.zeros(3), U)
+        f = model.dynamics(x, U, par[7:13])
+        g = ca.vertcat(f[3:6], f[9:12])
+        cache["level"] = ca.Function("trim_level", [z, par], [g, ca.jacobian(g, z)])
+    return cache["level"]
+
+
+def _rate_function(model) -> ca.Function:
+    """(z = u, par = (pos, vel, eta, omega, d)) -> (g = (vz_dot, Omega_dot), dg/dz)."""
+    cache = _cache(model)
+    if "rate" not in cache:
+        z = ca.SX.sym("z", 4)
+        par = ca.SX.sym("par", 18)
+        U = ca.mtimes(ca.DM(model.allocation), z)
+        x = _state(model, par[0:3], par[3:6], par[6:9], par[9:12], U)
+        f = model.dynamics(x, U, par[12:18])
+        g = ca.vertcat(f[5], f[9:12])
+        cache["rate"] = ca.Function("trim_rate", [z, par], [g, ca.jacobian(g, z)])
+    return cache["rate"]
+
+
+def _newton(fn: ca.Function, z0: np.ndarray, par: np.ndarray, max_iter: int = 60):
+    """Damped Newton / Gauss-Newton with exact Jacobian; returns (z, ||g||, iterations)."""
+    z = np.array(z0, dtype=float)
+
+    def ev(zz):
+        g, jac = fn(zz, par)
+        return np.asarray(g).ravel(), np.asarray(jac)
+
+    g, jac = ev(z)
+    nrm = float(np.linalg.norm(g))
+    it = 0
+    for it in range(1, max_iter + 1):  # noqa: B007
+        if not np.isfinite(nrm) or nrm <= _TOL:
+            break
+        step = np.linalg.lstsq(jac, -g, rcond=None)[0]
+        t, improved = 1.0, False
+        while t > 1e-6:
+            zn = z + t * step
+            gn, jn = ev(zn)
+            nn = float(np.linalg.norm(gn))
+            if np.isfinite(nn) and nn < (1.0 - 1e-4 * t) * nrm:
+                improved = True
+                break
+            t *= 0.5
+        if not improved:
+            break
+        z, g, jac, nrm = zn, gn, jn, nn
+    return z, nrm, it
+
+
+def _min_norm_commands(model, vertical_force: float) -> np.ndarray:
+    """Commands U (N,) of the minimum-norm thrusts giving ``vertical_force`` up and no moment."""
+    af = model.airframe
+    m4 = axis_effectiveness(af.effectiveness)
+    thrust = np.linalg.pinv(m4) @ np.array([vertical_force, 0.0, 0.0, 0.0])
+    thrust = np.maximum(thrust, 1e-3 * max(vertical_force, 1e-9) / af.n_rotors)
+    return np.sqrt(thrust / af.thrust_coefficients) / af.motor_gains
+
+
+def _check_thrust_available(model) -> None:
+    af = model.airframe
+    up = -af.axes[:, 2]
+    available = float(np.sum(af.thrust_coefficients * af.motor_gains ** 2 * np.maximum(up, 0.0)))
+    weight = af.mass * af.gravity
+    if available <= 0.0:
+        raise TrimError(f"airframe {af.name!r}: no rotor has an upward thrust component, hover impossible")
+    if weight > available:
+        raise TrimError(f"airframe {af.name!r}: hover needs {weight / available:.2f}x the thrust available "
+                        f"at U = 1 ({weight:.4g} N weight, {available:.4g} N vertical thrust at full "
+                        "command); raise K_T or motor_gain, or lower the mass")
+
+
+def _check_commands(model, U: np.ndarray, what: str) -> None:
+    names = model.input_names
+    hi = int(np.argmax(U))
+    lo = int(np.argmin(U))
+    if U[hi] > 1.0 + 1e-12:
+        raise TrimError(f"{what} needs {names[hi]} = {U[hi]:.4g} > 1 (rotor {model.airframe.rotor_names[hi]!r} "
+                        "saturates); commands must lie in [0, 1]")
+    if U[lo] <= 0.0:
+        raise TrimError(f"{what} needs {names[lo]} = {U[lo]:.4g} <= 0 (rotor "
+                        f"{model.airframe.rotor_names[lo]!r} would stop or reverse); rotor speeds must be "
+                        "positive")
+
+
+def _finish(model, kind: str, x: np.ndarray, U: np.ndarray, d: np.ndarray, message: str,
+            info: dict[str, Any], exclude_position: bool = False) -> OperatingPoint:
+    f = model.f(x, U, d)
+    residual_rot = float(np.linalg.norm(f[9:]))
+    if exclude_position:  # x y z move at the flight velocity (f[0:3] = v): steady means f[3:] = 0
+        residual = float(np.linalg.norm(f[3:]))
+    else:
+        residual = float(np.linalg.norm(f))
+    u, *_ = np.linalg.lstsq(model.allocation, U, rcond=None)
+    info = {
+        "state_names": list(model.state_names), "input_names": list(model.input_names),
+        "x_dot": f, "residual_translational": float(np.linalg.norm(f[3:6])),
+        "u_residual": float(np.linalg.norm(model.allocation @ u - U)), "solver": "newton (CasADi AD)",
+        **info,
+    }
+    return OperatingPoint(kind=kind, x=x, U=U, u=u, d=d, residual=residual, residual_rotational=residual_rot,
+                          status="converged", message=message, info=info)
+
+
+def _solve_level(model, pos: np.ndarray, vel: np.ndarray, psi: float, d: np.ndarray, what: str):
+    _check_thrust_available(model)
+    af = model.airframe
+    fn = _level_function(model)
+    U0 = _min_norm_commands(model, af.mass * af.gravity)
+    u0 = np.linalg.lstsq(model.allocation, U0, rcond=None)[0]
+    z0 = np.concatenate([[0.0, 0.0], u0])
+    par = np.concatenate([pos, vel, [psi], d])
+    z, nrm, its = _newton(fn, z0, par)
+    steps = 1
+    U = model.allocation @ z[2:6]
+    direct_ok = nrm <= _ACCEPT and abs(z[1]) < 0.5 * np.pi and np.all(U > 0) and np.all(U <= 1 + 1e-12)
+    if not direct_ok and (np.any(vel) or np.any(d)):
+        # continuation in speed and wind from the hover branch (T = K_T w^2 also has w < 0 roots)
+        z, steps = z0, 20
+        for s in np.linspace(0.0, 1.0, steps + 1)[1:]:
+            z, nrm, k = _newton(fn, z, np.concatenate([pos, s * vel, [psi], d * s]))
+            its += k
+            if not nrm <= _ACCEPT:
+                break
+    if not nrm <= _ACCEPT:
+        raise TrimError(f"{what}: no trim found (Newton residual {nrm:.3g} after {its} iterations); the "
+                        "airframe may not be able to balance this condition")
+    if abs(z[1]) >= 0.5 * np.pi - 1e-3 or abs(z[0]) >= np.pi:
+        raise TrimError(f"{what}: the trim attitude phi = {z[0]:.3g}, theta = {z[1]:.3g} rad is not a "
+                        "valid level attitude")
+    U = model.allocation @ z[2:6]
+    _check_commands(model, U, what)
+    x = np.concatenate([pos, vel, [z[0], z[1], psi], np.zeros(3), af.motor_gains * U])
+    return x, U, its, steps
+
+
+def trim_hover(model, *, psi: float = 0.0, position: Any = (0.0, 0.0, 0.0), d: Any = None) -> OperatingPoint:
+    """Hover trim: f(x, U, d) = 0 with Omega = 0, v = 0 (eqs. 3-9).
+
+    Parameters
+    ----------
+    model : UniversalModel
+    psi : heading [rad] (held fixed; hover does not depend on it without wind).
+    position : (3,) NED position [m] (does not enter the dynamics).
+    d : (6,) disturbances; wind (last three, NED [m/s]) is balanced by tilt through the drag of eq. (6).
+
+    Returns
+    -------
+    OperatingPoint with ``kind="hover"``; ``residual`` = ||f|| <= 1e-9.
+
+    Raises
+    ------
+    TrimError
+        Not enough thrust ("hover needs 1.7x the thrust available at U = 1"), a command outside (0, 1], or
+        no convergence.
+    """
+    psi = _scalar(psi, "psi")
+    pos = _finite(position, "position", 3)
+    d = np.zeros(6) if d is None else _finite(d, "d", 6)
+    x, U, its, _ = _solve_level(model, pos, np.zeros(3), psi, d, f"hover of {model.airframe.name!r}")
+    return _finish(model, "hover", x, U, d, "hover: all of f(x, U, d) is zero", {"iterations": its})
+
+
+def trim_flight(model, *, vn: float = 0.0, ve: float = 0.0, vd: float = 0.0, psi: float = 0.0,
+                position: Any = (0.0, 0.0, 0.0), d: Any = None) -> OperatingPoint:
+    """Steady flight at a constant NED velocity (level for vd = 0): drag of eq. (6) balanced by tilt.
+
+    Parameters
+    ----------
+    vn, ve, vd : NED velocity [m/s].
+    psi : heading [rad] (fixed; drag per body axis makes the trim depend on it).
+    position : (3,) NED position at the trim instant [m].
+    d : (6,) disturbances (wind in NED [m/s] in the last three).
+
+    Returns
+    -------
+    OperatingPoint with ``kind="flight"``: ``v_dot = 0``, ``Omega = 0``, motors at rest; ``residual`` is
+    the norm of f minus the commanded position rates (x, y, z change at the flight velocity).
+    """
+    vel = np.array([_scalar(vn, "vn"), _scalar(ve, "ve"), _scalar(vd, "vd")])
+    psi = _scalar(psi, "psi")
+    pos = _finite(position, "position", 3)
+    d = np.zeros(6) if d is None else _finite(d, "d", 6)
+    what = f"flight of {model.airframe.name!r} at v_NED = ({vel[0]:g}, {vel[1]:g}, {vel[2]:g}) m/s"
+    x, U, its, steps = _solve_level(model, pos, vel, psi, d, what)
+    return _finish(model, "flight", x, U, d,
+                   "steady flight: velocity, attitude, rates and rotor speeds constant; the position "
+                   "moves at the flight velocity", {"iterations": its, "continuation_steps": steps,
+                                                     "velocity": vel}, exclude_position=True)
+
+
+def trim_rate(model, *, p: float = 0.0, q: float = 0.0, r: float = 0.0, phi: float = 0.0,
+              theta: float = 0.0, psi: float = 0.0, velocity: Any = (0.0, 0.0, 0.0),
+              position: Any = (0.0, 0.0, 0.0), d: Any = None) -> OperatingPoint:
+    """Constant body-rate rotation: the paper's DOB linearisation point (section 3.2).
+
+    The rotational subsystem (p, q, r, w1..wN) is at equilibrium: ``Omega_dot = 0`` (eq. 3 with the
+    gyroscopic term ``Omega x I Omega`` balanced by the rotor moments of eq. 5) and ``w_dot = 0`` (eq. 8),
+    with the collective set so that ``vz_dot = 0`` at this instant.
+
+    Parameters
+    ----------
+    p, q, r : body rates [rad/s].
+    phi, theta, psi : attitude at the linearisation instant [rad].
+    velocity : (3,) NED velocity [m/s]; position : (3,) NED position [m]; d : (6,) disturbances.
+
+    Returns
+    -------
+    OperatingPoint with ``kind="rate"``: ``residual_rotational`` <= 1e-9; ``residual`` (all of f) is not
+    small since the Euler angles change (``eta_dot = R_hat^-1 Omega``) and translation is not at
+    equilibrium: the message says so.
+    """
+    omega = np.array([_scalar(p, "p"), _scalar(q, "q"), _scalar(r, "r")])
+    eta = np.array([_scalar(phi, "phi"), _scalar(theta, "theta"), _scalar(psi, "psi")])
+    if abs(np.cos(eta[1])) < 1e-6:
+        raise MheliError(f"theta = {eta[1]:g} rad is at the Euler singularity (|theta| = pi/2)")
+    vel = _finite(velocity, "velocity", 3)
+    pos = _finite(position, "position", 3)
+    d = np.zeros(6) if d is None else _finite(d, "d", 6)
+    af = model.airframe
+    what = f"rate trim of {af.name!r} at (p, q, r) = ({omega[0]:g}, {omega[1]:g}, {omega[2]:g}) rad/s"
+    _check_thrust_available(model)
+    fn = _rate_function(model)
+    tilt = max(np.cos(eta[0]) * np.cos(eta[1]), 1e-3)
+    U0 = _min_norm_commands(model, af.mass * af.gravity / tilt)
+    z0 = np.linalg.lstsq(model.allocation, U0, rcond=None)[0]
+    par = np.concatenate([pos, vel, eta, omega, d])
+    z, nrm, its = _newton(fn, z0, par)
+    if not nrm <= _ACCEPT:
+        raise TrimError(f"{what}: no trim found (Newton residual {nrm:.3g} after {its} iterations); the rotors "
+                        "cannot hold this rotation")
+    U = model.allocation @ z
+    _check_commands(model, U, what)
+    x = np.concatenate([pos, vel, eta, omega, af.motor_gains * U])
+    message = ("constant body rate: the rotational subsystem (p, q, r, w) is at equilibrium and the collective "
+               "holds vz_dot = 0 at this instant; the attitude keeps changing (eta_dot = R_hat^-1 Omega) and "
+               "translation is not at equilibrium, so `residual` (all of f) is not small")
+    if not np.any(omega):
+        message = "zero body rate: the hover commands at this attitude (vz_dot = 0, Omega_dot = 0)"
+    return _finish(model, "rate", x, U, d, message,
+                   {"iterations": its, "rates": omega, "attitude": eta})

@@ -1,0 +1,168 @@
+"""Trims: hover, constant body rate, steady flight; residuals re-checked with the numpy reference model."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import replace
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from mheli_sym.errors import MheliError, TrimError
+from mheli_sym.model import UniversalModel
+from mheli_sym.trim import OperatingPoint
+from reference_model import numpy_dynamics, ring_airframe
+
+INERTIA_FULL = np.array([[0.03, 0.001, -0.002], [0.001, 0.035, 0.0005], [-0.002, 0.0005, 0.06]])
+
+
+def total_thrust(af, x):
+    w = x[12:]
+    return float(np.sum(af.thrust_coefficients * w ** 2))
+
+
+def forward_tilted_quad(tilt_deg: float = 8.0):
+    """X quad whose rotor axes all lean forward: a net forward body force at level attitude."""
+    af = ring_airframe(4)
+    t = np.deg2rad(tilt_deg)
+    axis = np.array([np.sin(t), 0.0, -np.cos(t)])
+    return replace(af, rotors=tuple(replace(r, axis=axis) for r in af.rotors), name="forward_tilt")
+
+
+def test_hover_symmetric_quad():
+    af = ring_airframe(4, drag=np.array([0.1, 0.1, 0.2]))
+    op = UniversalModel(af).trim_hover()
+    assert isinstance(op, OperatingPoint) and op.kind == "hover" and op.status == "converged"
+    assert op.residual <= 1e-9 and op.residual_rotational <= 1e-9
+    assert np.max(np.abs(numpy_dynamics(af, op.x, op.U, op.d))) <= 1e-9
+    assert total_thrust(af, op.x) == pytest.approx(af.mass * af.gravity, rel=1e-12)
+    np.testing.assert_allclose(op.U, op.U[0], rtol=1e-12)
+    assert 0.0 < op.U[0] <= 1.0 and np.all(op.x[12:] > 0)
+    np.testing.assert_allclose(op.x[:12], 0.0, atol=1e-12)
+    np.testing.assert_allclose(af.allocation @ op.u, op.U, atol=1e-14)
+    np.testing.assert_allclose(op.u[1:], 0.0, atol=1e-12)  # u = (uT, 0, 0, 0)
+    # first-principles value: K_T (g U)^2 = m g / 4
+    r = af.rotors[0]
+    assert op.U[0] == pytest.approx(np.sqrt(af.mass * af.gravity / 4 / r.thrust_coefficient) / r.motor_gain,
+                                    rel=1e-12)
+
+
+def test_hover_off_centre_hex_full_inertia():
+    n = 6
+    af = ring_airframe(n, arm=[0.22, 0.25, 0.28, 0.24, 0.21, 0.26], heights=np.linspace(-0.03, 0.03, n),
+                       inertia=INERTIA_FULL, mass=2.2)
+    op = UniversalModel(af).trim_hover(psi=0.7, position=(1.0, -2.0, -5.0))
+    assert op.residual <= 1e-9
+    assert np.max(np.abs(numpy_dynamics(af, op.x, op.U, op.d))) <= 1e-9
+    assert total_thrust(af, op.x) == pytest.approx(af.mass * af.gravity, rel=1e-10)
+    assert op.info["u_residual"] <= 1e-12  # U lies in the range of D_s
+    assert np.ptp(op.U) > 1e-3  # unequal arms: unequal commands
+    assert op.x[8] == 0.7 and tuple(op.x[:3]) == (1.0, -2.0, -5.0)
+
+
+def test_hover_with_forward_tilted_rotors_pitches_up():
+    af = forward_tilted_quad(8.0)
+    op = UniversalModel(af).trim_hover()
+    assert op.residual <= 1e-9
+    assert np.max(np.abs(numpy_dynamics(af, op.x, op.U, op.d))) <= 1e-9
+    assert op.x[7] == pytest.approx(np.deg2rad(8.0), abs=1e-9)  # thrust vector vertical in NED
+
+
+def test_hover_in_wind_leans_into_it():
+    af = ring_airframe(4, drag=np.array([0.15, 0.15, 0.3]))
+    d = np.array([0, 0, 0, 5.0, 0, 0])  # wind blowing towards north
+    op = UniversalModel(af).trim_hover(d=d)
+    assert op.residual <= 1e-9
+    assert np.max(np.abs(numpy_dynamics(af, op.x, op.U, d))) <= 1e-9
+    assert op.x[7] > 0.01  # nose up: thrust tilted south, against the wind push
+
+
+def test_flight_zero_drag_is_moving_hover():
+    model = UniversalModel(ring_airframe(4))
+    hover = model.trim_hover()
+    op = model.trim_flight(vn=3.0, ve=-2.0)
+    assert op.kind == "flight" and op.residual <= 1e-9
+    np.testing.assert_allclose(op.U, hover.U, rtol=1e-12)
+    np.testing.assert_allclose(op.x[6:8], 0.0, atol=1e-12)
+    np.testing.assert_allclose(op.info["x_dot"][:3], [3.0, -2.0, 0.0])
+
+
+@pytest.mark.parametrize("vel", [(8.0, 0.0, 0.0), (0.0, -6.0, 0.0), (5.0, 5.0, -1.0)])
+def test_flight_with_drag(vel):
+    af = ring_airframe(4, drag=np.array([0.12, 0.15, 0.3]))
+    op = UniversalModel(af).trim_flight(vn=vel[0], ve=vel[1], vd=vel[2], psi=0.3)
+    f = numpy_dynamics(af, op.x, op.U, op.d)
+    assert np.max(np.abs(f[3:])) <= 1e-9 and op.residual <= 1e-9
+    np.testing.assert_allclose(f[:3], vel)
+    # the thrust balances weight plus drag: |thrust| > m g
+    assert total_thrust(af, op.x) > af.mass * af.gravity
+    if vel[0] > 0 and vel[1] == 0:
+        assert op.x[7] < 0  # nose down to fly north with psi small
+
+
+def test_rate_trim_principal_axes_and_full_inertia():
+    af = ring_airframe(4)
+    model = UniversalModel(af)
+    hover = model.trim_hover()
+    op = model.trim_rate(p=2.0)
+    assert op.kind == "rate" and op.residual_rotational <= 1e-9
+    np.testing.assert_allclose(op.U, hover.U, rtol=1e-10)  # principal-axis spin needs no torque
+    assert op.residual == pytest.approx(2.0, rel=1e-9)  # phi_dot = 2 rad/s remains
+    assert "keeps changing" in op.message and "not at equilibrium" in op.message
+    af2 = ring_airframe(4, inertia=INERTIA_FULL)
+    op2 = UniversalModel(af2).trim_rate(p=1.5, q=-1.0, r=0.5, phi=0.2, theta=-0.1)
+    f = numpy_dynamics(af2, op2.x, op2.U, op2.d)
+    assert np.max(np.abs(f[9:])) <= 1e-9 and abs(f[5]) <= 1e-9
+    assert np.ptp(op2.U) > 1e-4  # gyroscopic torque Omega x I Omega balanced by the rotors
+    np.testing.assert_allclose(op2.x[9:12], [1.5, -1.0, 0.5])
+
+
+def test_operating_point_to_dict_is_json():
+    op = UniversalModel(ring_airframe(4)).trim_rate(q=1.0)
+    data = json.loads(json.dumps(op.to_dict()))
+    assert data["kind"] == "rate" and len(data["x"]) == 16 and len(data["u"]) == 4
+    assert data["info"]["state_names"][12] == "w1"
+
+
+def test_trim_errors():
+    heavy = ring_airframe(4, mass=5.0)
+    with pytest.raises(TrimError, match=r"hover needs 1\.26x the thrust available at U = 1"):
+        UniversalModel(heavy).trim_hover()
+    draggy = UniversalModel(ring_airframe(4, drag=np.array([0.3, 0.3, 0.5])))
+    with pytest.raises(TrimError, match=r"needs U\d = .* > 1 .*saturates"):
+        draggy.trim_flight(vn=30.0)
+    gyro = UniversalModel(ring_airframe(4, inertia=INERTIA_FULL))
+    with pytest.raises(TrimError, match="rate trim"):
+        gyro.trim_rate(p=40.0, q=40.0)
+    model = UniversalModel(ring_airframe(4))
+    with pytest.raises(MheliError, match="psi must be finite"):
+        model.trim_hover(psi=float("nan"))
+    with pytest.raises(MheliError, match="position must have 3 entries"):
+        model.trim_hover(position=(0, 0))
+    with pytest.raises(MheliError, match="Euler singularity"):
+        model.trim_rate(p=1.0, theta=np.pi / 2)
+    with pytest.raises(TypeError):
+        model.trim_hover(speed=3)  # unknown keyword arguments are errors
+
+
+@st.composite
+def random_airframes(draw):
+    n = draw(st.integers(4, 12))
+    rng = np.random.default_rng(draw(st.integers(0, 2**31 - 1)))
+    angles = 2 * np.pi * (np.arange(n) + 0.5) / n + rng.uniform(-0.3, 0.3, n) * np.pi / n
+    inertia = np.diag(rng.uniform(0.01, 0.08, 3))
+    return ring_airframe(n, angles=angles, arm=rng.uniform(0.15, 0.4, n), heights=rng.uniform(-0.05, 0.05, n),
+                         mass=float(rng.uniform(0.8, 1.2)) * n / 4.0, inertia=inertia,
+                         drag=rng.uniform(0.0, 0.3, 3), name=f"random{n}")
+
+
+@settings(max_examples=20, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(random_airframes())
+def test_random_airframes_hover(af):
+    op = UniversalModel(af).trim_hover()
+    assert op.residual <= 1e-9
+    assert np.max(np.abs(numpy_dynamics(af, op.x, op.U, op.d))) <= 1e-9
+    assert total_thrust(af, op.x) == pytest.approx(af.mass * af.gravity, rel=1e-9)
+    assert np.all(op.U > 0) and np.all(op.U <= 1)
