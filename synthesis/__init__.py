@@ -17,6 +17,7 @@ _EXPORTS: dict[str, str] = {
     "Certificate": "certify", "bounded_real_certificate": "certify", "certify_hinf": "certify", "verify_json": "certify", "solve_sdp": "lmi",
     "ncfsyn": "loopshaping", "ncfmargin": "loopshaping", "NcfResult": "loopshaping",
     "balred": "reduce", "ReductionResult": "reduce",
+    "lqg": "lqg", "LqgResult": "lqg", "to_unity_feedback": "lqg",
 }
 
 __all__ = sorted(_EXPORTS)
