@@ -52,13 +52,9 @@ import numpy as np
 from . import airframe_checks as chk
 from .airframe_checks import Where
 from .allocation import (
-    AXIS_NAMES,
-    allocation_violations,
-    axis_effectiveness,
     contribution_matrix,
     derive_allocation,
     effectiveness,
-    uncontrollable_axis,
 )
 from .errors import AirframeError
 from .frames import STANDARD_GRAVITY, UP, Spin
@@ -401,7 +397,7 @@ def make_airframe(
     mass = chk.positive(mass, where.at("mass"), unit="[kg]")
     inertia_m = chk.inertia_matrix(inertia, where.at("inertia"))
     gravity = chk.positive(gravity, where.at("gravity"), unit="[m/s^2]")
-    drag_v = _drag(drag, where.at("drag"))
+    drag_v = chk.drag_vector(drag, where.at("drag"))
 
     if isinstance(contribution, Mapping):
         ctable = contribution
@@ -435,7 +431,7 @@ def make_airframe(
         chk.check_keys(default, PHYSICAL_KEYS, dwhere, what="[rotor_default] of the paper form",
                        hints={k: "in the paper form it follows from [contribution] E and arm"
                               for k in GEOMETRY_KEYS})
-        tables, declared = _paper_tables(contribution, arm, rotor_names, where.at("contribution"))
+        tables, declared = chk.paper_rotor_tables(contribution, arm, rotor_names, where.at("contribution"))
         allow_zero_torque = False
     else:
         from .px4 import load_px4_geometry, px4_rotor_tables
@@ -471,24 +467,14 @@ def make_airframe(
         np.array([int(r.direction) for r in rotor_objs], dtype=float),
         np.array([r.torque_coefficient / r.thrust_coefficient for r in rotor_objs]),
     )
-    _check_controllable(eff, rotor_objs, where, form=form, layout=layout)
+    chk.check_controllable(eff, rotor_objs, where, form=form, layout=layout)
     d_s = None
     if allocation is not None:
-        d_s = _explicit_allocation(allocation, eff, rotor_objs, where.at("allocation"))
+        d_s = chk.explicit_allocation(allocation, eff, rotor_objs, where.at("allocation"))
     return Airframe(
         name=name, mass=mass, inertia=inertia_m, rotors=rotor_objs, gravity=gravity, drag=drag_v,
         allocation_matrix=d_s, declared_contribution=declared, source=source, description=description,
     )
-
-
-def _drag(value: Any, where: Where) -> np.ndarray:
-    if isinstance(value, (Sequence, np.ndarray)) and not isinstance(value, str):
-        out = chk.vector(value, 3, where, what="K_D per body axis: 3 numbers [N/(m/s)^2] or one number")
-    else:
-        out = np.full(3, chk.number(value, where, what="K_D: one number or 3 numbers [N/(m/s)^2]"))
-    if np.any(out < 0):
-        raise where.error(f"must be >= 0 [N/(m/s)^2] on every axis (drag opposes motion), got {out.tolist()}")
-    return out
 
 
 def _geometry_tables(rotors: Any, where: Where) -> list[Mapping[str, Any]]:
@@ -509,49 +495,6 @@ def _geometry_tables(rotors: Any, where: Where) -> list[Mapping[str, Any]]:
             raise where.at("rotors").for_rotor(i, len(rotors), None).error(
                 f"must be a rotor table (dict) or a Rotor, got {type(r).__name__}")
     return tables
-
-
-def _paper_tables(e_value: Any, arm: Any, names: Any, where: Where) -> tuple[list[dict[str, Any]], np.ndarray]:
-    """Rotor tables of the geometry form from the paper form (E, d_i); see the module docstring."""
-    e = chk.matrix(e_value, 4, None, where.at("E"), what="E: 4 rows (thrust, roll, pitch, yaw) of N entries")
-    n = e.shape[1]
-    for j in range(4):
-        for i in range(n):
-            if e[j, i] not in (-1.0, 0.0, 1.0):
-                raise where.at("E").error(
-                    f"entry e_{j + 1}{i + 1} (row {AXIS_NAMES[j]}, rotor {i + 1}) is {e[j, i]:g}; "
-                    "entries must be -1, 0 or 1")
-    for i in range(n):
-        if e[0, i] != 1.0:
-            raise where.at("E").error(
-                f"thrust row entry e_1{i + 1} (rotor {i + 1}) is {e[0, i]:g}; in the paper form every "
-                "rotor thrusts up (e_1i = 1). For other axes use the geometry form with 'axis'")
-        if e[3, i] == 0.0:
-            raise where.at("E").error(
-                f"yaw row entry e_4{i + 1} (rotor {i + 1}) is 0; every rotor spins one way: +1 (CCW, "
-                "nose-right yaw) or -1 (CW)")
-    if isinstance(arm, (Sequence, np.ndarray)) and not isinstance(arm, str):
-        d = chk.vector(arm, n, where.at("arm"), what=f"d_i [m]: one number or {n} numbers (one per column of E)")
-        bad = np.flatnonzero(d <= 0)
-        if bad.size:
-            raise where.at("arm").error(f"d_{bad[0] + 1} must be > 0 [m], got {d[bad[0]]:g}")
-    else:
-        if arm is None:
-            raise where.at("arm").error("missing: the paper form needs arm (d_i of eq. 5 [m])")
-        d = np.full(n, chk.positive(arm, where.at("arm"), unit="[m]"))
-    if names is None:
-        names = [f"rotor{i + 1}" for i in range(n)]
-    elif isinstance(names, str) or not isinstance(names, Sequence) or len(names) != n:
-        raise where.at("names").error(f"must be a list of {n} rotor names (one per column of E), got {names!r}")
-    tables = []
-    for i in range(n):
-        tables.append({
-            "name": names[i],
-            "position": [e[2, i] * d[i], -e[1, i] * d[i], 0.0],
-            "axis": list(UP),
-            "direction": "CCW" if e[3, i] > 0 else "CW",
-        })
-    return tables, e
 
 
 def _build_rotor(table: Mapping[str, Any], default: Mapping[str, Any], index: int, count: int,
@@ -600,62 +543,3 @@ def _check_distinct(rotors: Sequence[Rotor], where: Where) -> None:
                 raise where.at("rotors").for_rotor(i, len(rotors), rotors[i].name).at("position").error(
                     f"same position {pos[i].tolist()} as rotor {j + 1} ('{rotors[j].name}'); coaxial rotors "
                     "need different z (top at -z, bottom at +z)")
-
-
-def _check_controllable(eff: np.ndarray, rotors: Sequence[Rotor], where: Where, *, form: str,
-                        layout: Any) -> None:
-    axis, rank = uncontrollable_axis(eff)
-    if axis is None:
-        return
-    n = len(rotors)
-    lost = {"thrust": "thrust", "roll": "roll", "pitch": "pitch", "yaw": "yaw"}[axis]
-    spins = {Spin(r.direction).name for r in rotors}
-    rows = axis_effectiveness(eff)
-    if axis == "yaw" and len(spins) == 1:
-        reason = f"all rotors spin the same way ({spins.pop()}) -> yaw cannot be controlled"
-    elif axis == "yaw" and not np.any(rows[3]):
-        reason = "no rotor has a reaction torque (C_Q = 0) -> yaw cannot be controlled"
-    elif axis == "roll" and not np.any(rows[1]):
-        reason = "all rotors lie on the body x axis (y = 0) -> roll cannot be controlled"
-    elif axis == "pitch" and not np.any(rows[2]):
-        reason = "all rotors lie on the body y axis (x = 0) -> pitch cannot be controlled"
-    elif axis == "thrust" and not np.any(rows[0]):
-        reason = "no rotor thrusts vertically -> thrust cannot be controlled"
-    else:
-        prev = ", ".join(AXIS_NAMES[: AXIS_NAMES.index(axis)])
-        reason = (f"{lost} cannot be controlled independently of {prev}: its row of the effectiveness "
-                  f"is a combination of theirs (rank {rank} of 4)")
-    msg = f"the rotor layout cannot control every axis: {reason}"
-    if n < 4:
-        msg += (f"; it has {n} rotor(s), and the universal model (virtual inputs uT, uphi, utheta, upsi) "
-                "needs at least 4 to command thrust, roll, pitch and yaw independently")
-        if layout is not None:
-            msg += " (the PX4 file still loads as a layout: mheli_sym.px4.load_px4_geometry)"
-    raise where.at({"rotors": "rotors", "contribution": "contribution.E", "layout": "layout"}[form]).error(msg)
-
-
-def _explicit_allocation(value: Any, eff: np.ndarray, rotors: Sequence[Rotor], where: Where) -> np.ndarray:
-    if isinstance(value, Mapping):
-        chk.check_keys(value, ALLOCATION_KEYS, where, what="[allocation]", required=("D_s",))
-        value = value["D_s"]
-    where = where.at("D_s")
-    n = len(rotors)
-    d_s = chk.matrix(value, n, 4, where, what=f"D_s: {n} rows (one per rotor) of 4 entries (uT, uphi, utheta, upsi)")
-    e = contribution_matrix(eff)
-    bad = allocation_violations(e, d_s)
-    if bad:
-        i, j, reason = bad[0]
-        virtual = ("uT", "uphi", "utheta", "upsi")[j]
-        raise where.for_rotor(i, n, rotors[i].name).error(
-            f"D_s entry (row {i + 1}, column {virtual}) {reason}; eq. (9) needs D_s = k_ji e_ji with k_ji in "
-            f"(0, 1] and E = {e.astype(int).tolist()} (rows thrust, roll, pitch, yaw)"
-            + (f" [{len(bad)} entries are wrong]" if len(bad) > 1 else ""))
-    m = axis_effectiveness(eff) @ d_s
-    scale = np.max(np.abs(m)) or 1.0
-    s = np.linalg.svd(m / scale, compute_uv=False)
-    if s[-1] <= 1e-9:
-        raise where.error(
-            "D_s maps the 4 virtual inputs onto fewer than 4 independent axes (the effectiveness times "
-            f"D_s is singular, singular values {np.round(s, 9).tolist()}): choose k_ji so that "
-            "uT, uphi, utheta and upsi act independently")
-    return d_s

@@ -17,7 +17,15 @@ from typing import Any
 
 import numpy as np
 
+from .allocation import (
+    AXIS_NAMES,
+    allocation_violations,
+    axis_effectiveness,
+    contribution_matrix,
+    uncontrollable_axis,
+)
 from .errors import AirframeError
+from .frames import UP, Spin
 
 _IDENTIFIER = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
 
@@ -211,3 +219,142 @@ def inertia_matrix(value: Any, where: Where) -> np.ndarray:
             "inequality I1 + I2 >= I3 that every rigid body satisfies (check units and axes)"
         )
     return inertia
+
+
+def drag_vector(value: Any, where: Where) -> np.ndarray:
+    """K_D (3,) [N/(m/s)^2] of eq. (6) from one number or 3 numbers, each >= 0."""
+    if isinstance(value, (Sequence, np.ndarray)) and not isinstance(value, str):
+        out = vector(value, 3, where, what="K_D per body axis: 3 numbers [N/(m/s)^2] or one number")
+    else:
+        out = np.full(3, number(value, where, what="K_D: one number or 3 numbers [N/(m/s)^2]"))
+    if np.any(out < 0):
+        raise where.error(f"must be >= 0 [N/(m/s)^2] on every axis (drag opposes motion), got {out.tolist()}")
+    return out
+
+
+def paper_rotor_tables(e_value: Any, arm: Any, names: Any, where: Where) -> tuple[list[dict[str, Any]], np.ndarray]:
+    """Rotor tables of the geometry form from the paper form (eqs. 4-5).
+
+    Rotor i goes to ``(e_3i d_i, -e_2i d_i, 0)`` [m] FRD, axis up, CCW when ``e_4i = +1``, CW when
+    ``-1`` (see :mod:`mheli_sym.airframe`).
+
+    Parameters
+    ----------
+    e_value : E (4, N), rows thrust-up, roll, pitch, yaw, entries in {-1, 0, 1}, thrust row all 1,
+        yaw row nonzero.
+    arm : d_i [m], scalar or (N,), > 0.
+    names : (N,) rotor names or None (``rotor1..rotorN``).
+    where : location of the ``[contribution]`` table.
+
+    Returns
+    -------
+    tables : N dicts with ``name, position, axis, direction``.
+    e : (4, N) float array of E.
+    """
+    e = matrix(e_value, 4, None, where.at("E"), what="E: 4 rows (thrust, roll, pitch, yaw) of N entries")
+    n = e.shape[1]
+    for j in range(4):
+        for i in range(n):
+            if e[j, i] not in (-1.0, 0.0, 1.0):
+                raise where.at("E").error(
+                    f"entry e_{j + 1}{i + 1} (row {AXIS_NAMES[j]}, rotor {i + 1}) is {e[j, i]:g}; "
+                    "entries must be -1, 0 or 1")
+    for i in range(n):
+        if e[0, i] != 1.0:
+            raise where.at("E").error(
+                f"thrust row entry e_1{i + 1} (rotor {i + 1}) is {e[0, i]:g}; in the paper form every "
+                "rotor thrusts up (e_1i = 1). For other axes use the geometry form with 'axis'")
+        if e[3, i] == 0.0:
+            raise where.at("E").error(
+                f"yaw row entry e_4{i + 1} (rotor {i + 1}) is 0; every rotor spins one way: +1 (CCW, "
+                "nose-right yaw) or -1 (CW)")
+    if isinstance(arm, (Sequence, np.ndarray)) and not isinstance(arm, str):
+        d = vector(arm, n, where.at("arm"), what=f"d_i [m]: one number or {n} numbers (one per column of E)")
+        bad = np.flatnonzero(d <= 0)
+        if bad.size:
+            raise where.at("arm").error(f"d_{bad[0] + 1} must be > 0 [m], got {d[bad[0]]:g}")
+    else:
+        if arm is None:
+            raise where.at("arm").error("missing: the paper form needs arm (d_i of eq. 5 [m])")
+        d = np.full(n, positive(arm, where.at("arm"), unit="[m]"))
+    if names is None:
+        names = [f"rotor{i + 1}" for i in range(n)]
+    elif isinstance(names, str) or not isinstance(names, Sequence) or len(names) != n:
+        raise where.at("names").error(f"must be a list of {n} rotor names (one per column of E), got {names!r}")
+    tables = []
+    for i in range(n):
+        tables.append({
+            "name": names[i],
+            "position": [e[2, i] * d[i], -e[1, i] * d[i], 0.0],
+            "axis": list(UP),
+            "direction": "CCW" if e[3, i] > 0 else "CW",
+        })
+    return tables, e
+
+
+def check_controllable(eff: np.ndarray, rotors: Sequence[Any], where: Where, *, form: str,
+                        layout: Any) -> None:
+    """Raise unless thrust, roll, pitch and yaw are independently controllable (rank 4).
+
+    The message says which axis is lost and, where it can tell, why (all rotors spinning the same
+    way, no reaction torque, all rotors on one body axis, fewer than 4 rotors).
+    """
+    axis, rank = uncontrollable_axis(eff)
+    if axis is None:
+        return
+    n = len(rotors)
+    spins = {Spin(r.direction).name for r in rotors}
+    rows = axis_effectiveness(eff)
+    if axis == "yaw" and len(spins) == 1:
+        reason = f"all rotors spin the same way ({spins.pop()}) -> yaw cannot be controlled"
+    elif axis == "yaw" and not np.any(rows[3]):
+        reason = "no rotor has a reaction torque (C_Q = 0) -> yaw cannot be controlled"
+    elif axis == "roll" and not np.any(rows[1]):
+        reason = "all rotors lie on the body x axis (y = 0) -> roll cannot be controlled"
+    elif axis == "pitch" and not np.any(rows[2]):
+        reason = "all rotors lie on the body y axis (x = 0) -> pitch cannot be controlled"
+    elif axis == "thrust" and not np.any(rows[0]):
+        reason = "no rotor thrusts vertically -> thrust cannot be controlled"
+    else:
+        prev = ", ".join(AXIS_NAMES[: AXIS_NAMES.index(axis)])
+        reason = (f"{axis} cannot be controlled independently of {prev}: its row of the effectiveness "
+                  f"is a combination of theirs (rank {rank} of 4)")
+    msg = f"the rotor layout cannot control every axis: {reason}"
+    if n < 4:
+        msg += (f"; it has {n} rotor(s), and the universal model (virtual inputs uT, uphi, utheta, upsi) "
+                "needs at least 4 to command thrust, roll, pitch and yaw independently")
+        if layout is not None:
+            msg += " (the PX4 file still loads as a layout: mheli_sym.px4.load_px4_geometry)"
+    raise where.at({"rotors": "rotors", "contribution": "contribution.E", "layout": "layout"}[form]).error(msg)
+
+
+def explicit_allocation(value: Any, eff: np.ndarray, rotors: Sequence[Any], where: Where) -> np.ndarray:
+    """Validate an explicit D_s (N, 4) of eq. (9) against the layout's E; return it as an array.
+
+    Every entry must be ``k_ji e_ji`` with ``k_ji`` in (0, 1] (so 0 exactly where ``e_ji = 0``), and
+    the virtual inputs must act on 4 independent axes (effectiveness rows times D_s nonsingular).
+    """
+    if isinstance(value, Mapping):
+        check_keys(value, ("D_s",), where, what="[allocation]", required=("D_s",))
+        value = value["D_s"]
+    where = where.at("D_s")
+    n = len(rotors)
+    d_s = matrix(value, n, 4, where, what=f"D_s: {n} rows (one per rotor) of 4 entries (uT, uphi, utheta, upsi)")
+    e = contribution_matrix(eff)
+    bad = allocation_violations(e, d_s)
+    if bad:
+        i, j, reason = bad[0]
+        virtual = ("uT", "uphi", "utheta", "upsi")[j]
+        raise where.for_rotor(i, n, rotors[i].name).error(
+            f"D_s entry (row {i + 1}, column {virtual}) {reason}; eq. (9) needs D_s = k_ji e_ji with k_ji in "
+            f"(0, 1] and E = {e.astype(int).tolist()} (rows thrust, roll, pitch, yaw)"
+            + (f" [{len(bad)} entries are wrong]" if len(bad) > 1 else ""))
+    m = axis_effectiveness(eff) @ d_s
+    scale = np.max(np.abs(m)) or 1.0
+    s = np.linalg.svd(m / scale, compute_uv=False)
+    if s[-1] <= 1e-9:
+        raise where.error(
+            "D_s maps the 4 virtual inputs onto fewer than 4 independent axes (the effectiveness times "
+            f"D_s is singular, singular values {np.round(s, 9).tolist()}): choose k_ji so that "
+            "uT, uphi, utheta and upsi act independently")
+    return d_s
