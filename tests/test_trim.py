@@ -9,11 +9,11 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+from reference_model import numpy_dynamics, ring_airframe
 
 from mheli_sym.errors import MheliError, TrimError
 from mheli_sym.model import UniversalModel
 from mheli_sym.trim import OperatingPoint
-from reference_model import numpy_dynamics, ring_airframe
 
 INERTIA_FULL = np.array([[0.03, 0.001, -0.002], [0.001, 0.035, 0.0005], [-0.002, 0.0005, 0.06]])
 
