@@ -28,6 +28,7 @@ _EXPORTS: dict[str, str] = {
     "TrimError": "errors",
     "UniversalModel": "model",
     "OperatingPoint": "trim",
+    "LinearModel": "linearize",
 }
 
 __all__ = sorted(_EXPORTS)
