@@ -195,6 +195,8 @@ class HinfDesign:
         The plant it was designed on (attitude model, inputs ``uphi utheta upsi``).
     Gs : control.StateSpace
         Shaped plant ``W2 G W1``.
+    Ks : control.StateSpace
+        Central controller of the shaped plant (negative feedback), ``K_full = W1 Ks W2``.
     W1, W2 : control.StateSpace
         The weights; ``weights`` their parameters, ``weight_gains`` the per-axis ``k_i``.
     gamma_min, gamma, epsilon : float
@@ -222,6 +224,7 @@ class HinfDesign:
     controller: control.StateSpace
     G: control.StateSpace
     Gs: control.StateSpace
+    Ks: control.StateSpace
     W1: control.StateSpace
     W2: control.StateSpace
     weights: HinfWeights
@@ -370,6 +373,7 @@ def design_hinf(
         controller=feedback_to_two_dof(K),
         G=G,
         Gs=ncf.Gs,
+        Ks=ncf.Ks,
         W1=W1,
         W2=W2,
         weights=weights,

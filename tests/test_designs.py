@@ -1,0 +1,177 @@
+"""Multirotor attitude designs (paper sections 3.1, 3.2, 5): H-infinity loop shaping, LQG + DOB, eqs. 18/20.
+
+References used below are independent of the code under test: python-control's own interconnections
+(``control.feedback``), scipy's Riccati solver for gamma_min, slycot's AB13DD (``control.linfnorm``,
+test-only dependency) for achieved H-infinity norms, and the linear closed loop built here by hand.
+"""
+
+from __future__ import annotations
+
+import math
+
+import control
+import numpy as np
+import pytest
+import scipy.linalg as sla
+
+from mheli_sym.airframe import load_airframe, reference_airframe_path
+from mheli_sym.designs_common import DesignError, attitude_plant
+from mheli_sym.designs_hinf import HinfWeights, design_hinf
+from mheli_sym.model import UniversalModel
+
+OMEGA = np.logspace(-3, 4, 300)
+
+
+@pytest.fixture(scope="module")
+def model():
+    return UniversalModel(load_airframe(reference_airframe_path()))
+
+
+@pytest.fixture(scope="module")
+def hover(model):
+    return model.trim_hover()
+
+
+@pytest.fixture(scope="module")
+def hinf(model, hover):
+    return design_hinf(model, op=hover)
+
+
+def _max_real_pole_feedback(G, K):
+    """Closed-loop poles by python-control's own feedback interconnection (negative feedback)."""
+    cl = control.feedback(G, K, sign=-1)
+    return float(np.max(np.linalg.eigvals(cl.A).real))
+
+
+def _closed_loop_with_disturbance(lin, G, K):
+    """Hand-built closed loop of the attitude model with ``u = -K y``: input dp dq dr, output y."""
+    A = np.asarray(G.A)
+    B = np.asarray(G.B)
+    C = np.asarray(G.C)
+    names = list(lin.disturbance_names)
+    Bd = np.asarray(lin.Bd)[:, [names.index(s) for s in ("dp", "dq", "dr")]]
+    Ak, Bk, Ck, Dk = (np.asarray(M) for M in (K.A, K.B, K.C, K.D))
+    nk = Ak.shape[0]
+    Acl = np.block([[A - B @ Dk @ C, -B @ Ck], [Bk @ C, Ak]])
+    Bcl = np.vstack([Bd, np.zeros((nk, 3))])
+    Ccl = np.hstack([C, np.zeros((C.shape[0], nk))])
+    return Acl, Bcl, Ccl
+
+
+# ------------------------------------------------------------------------------------------------
+# H-infinity loop shaping (section 3.1)
+
+
+def test_attitude_plant_excludes_thrust(model, hover):
+    lin, G = attitude_plant(model, hover)
+    assert list(G.input_labels) == ["uphi", "utheta", "upsi"]
+    assert list(G.output_labels) == ["phi", "theta", "psi", "p", "q", "r"]
+    assert G.nstates == 10
+    # uT has no first-order effect on the rotational outputs at hover (decoupling of D_s, eq. 9)
+    iT = list(lin.ss.input_labels).index("uT")
+    uT_col = control.ss(lin.A, lin.B[:, [iT]], lin.C, lin.D[:, [iT]])
+    assert np.max(np.abs(uT_col(1j * 3.0))) < 1e-9 * np.max(np.abs(G(1j * 3.0)))
+
+
+def test_hinf_orders_and_weights(hinf):
+    assert hinf.K.nstates == 10  # Fig. 4
+    assert hinf.Gs.nstates == 10 + 3 + 6  # plant + W1 integrators + W2 roll-off: "about 20 states"
+    assert hinf.K_full.nstates == hinf.Gs.nstates + 3 + 6
+    # W1: integral action (poles at 0), W2: roll-off (high-frequency gain far below DC gain)
+    np.testing.assert_allclose(np.linalg.eigvals(hinf.W1.A), 0.0, atol=1e-12)
+    w2_dc = np.abs(np.diag(hinf.W2.dcgain()))
+    w2_hf = np.abs(np.diag(hinf.W2(1j * 1e4)))
+    assert np.all(w2_hf < 0.01 * w2_dc)
+    w1_lo = np.abs(np.diag(hinf.W1(1j * 1e-3)))
+    w1_hi = np.abs(np.diag(hinf.W1(1j * 1e3)))
+    assert np.all(w1_lo > 100 * w1_hi)
+
+
+def test_hinf_closed_loops_stable(hinf):
+    assert _max_real_pole_feedback(hinf.G, hinf.K_full) < 0.0
+    assert _max_real_pole_feedback(hinf.G, hinf.K) < 0.0
+    assert np.max(hinf.poles_full.real) < 0.0
+    assert np.max(hinf.poles_reduced.real) < 0.0
+
+
+def test_hinf_gamma_min_matches_scipy_riccati(hinf):
+    A, B, C = (np.asarray(M) for M in (hinf.Gs.A, hinf.Gs.B, hinf.Gs.C))
+    assert np.allclose(hinf.Gs.D, 0.0)
+    X = sla.solve_continuous_are(A, B, C.T @ C, np.eye(B.shape[1]))
+    Z = sla.solve_continuous_are(A.T, C.T, B @ B.T, np.eye(C.shape[0]))
+    gmin = math.sqrt(1.0 + max(abs(np.linalg.eigvals(X @ Z))))
+    assert hinf.gamma_min == pytest.approx(gmin, rel=1e-6)
+    assert 1.0 < hinf.gamma_min < 5.0  # a sensible loop shape (S&P: gamma_min < 4 is good)
+
+
+@pytest.mark.slycot
+def test_hinf_gamma_is_achieved_four_block_norm(hinf):
+    """gamma = ||[I; Ks](I + Gs Ks)^-1 [I, Gs]||_inf, recomputed with slycot AB13DD."""
+    Gs, Ks = hinf.Gs, hinf.Ks
+    A, B, C, D = (np.asarray(M) for M in (Gs.A, Gs.B, Gs.C, Gs.D))
+    Ak, Bk, Ck, Dk = (np.asarray(M) for M in (Ks.A, Ks.B, Ks.C, Ks.D))
+    assert np.allclose(D, 0.0) and np.allclose(Dk, 0.0)
+    p, m = C.shape[0], B.shape[1]
+    n, nk = A.shape[0], Ak.shape[0]
+    # y = C x + w1, x' = A x + B (u + w2), u = -Ks y = -Ck xk: [w1; w2] -> [y; u]
+    Acl = np.block([[A, -B @ Ck], [Bk @ C, Ak]])
+    Bcl = np.block([[np.zeros((n, p)), B], [Bk, np.zeros((nk, m))]])
+    Ccl = np.block([[C, np.zeros((p, nk))], [np.zeros((m, n)), -Ck]])
+    Dcl = np.block([[np.eye(p), np.zeros((p, m))], [np.zeros((m, p + m))]])
+    norm, _ = control.linfnorm(control.ss(Acl, Bcl, Ccl, Dcl))
+    assert hinf.gamma == pytest.approx(float(norm), rel=1e-5)
+    assert hinf.epsilon == pytest.approx(1.0 / hinf.gamma, rel=1e-12)
+    assert hinf.gamma_min <= hinf.gamma <= hinf.factor * hinf.gamma_min * (1 + 1e-6)
+
+
+def test_hinf_reduced_close_to_full(hinf):
+    r_full = hinf.K_full.frequency_response(OMEGA).complex
+    r_red = hinf.K.frequency_response(OMEGA).complex
+    diff = np.moveaxis(np.asarray(r_full) - np.asarray(r_red), -1, 0)
+    err = np.linalg.svd(diff, compute_uv=False)[:, 0]
+    full = np.linalg.svd(np.moveaxis(np.asarray(r_full), -1, 0), compute_uv=False)[:, 0]
+    assert np.max(err) <= hinf.reduction_bound * (1 + 1e-9)  # Glover's a-priori bound
+    assert np.max(err) <= hinf.reduction_error_hinf * (1 + 1e-6)  # the grid max is a lower bound
+    assert hinf.reduction_error_hinf <= hinf.reduction_bound * (1 + 1e-9)
+    # Fig. 4: "relatively unaffected over most frequencies": within 5 % (0.4 dB) of the controller
+    # gain up to 10x the crossover; above, both roll off and the absolute error stays below the bound
+    band = OMEGA <= 10 * hinf.weights.crossover
+    assert np.max(err[band] / full[band]) < 0.05
+
+
+def test_hinf_tracks_attitude_and_rejects_constant_dp(model, hover, hinf):
+    from synthesis.lqg import tracking_closed_loop
+
+    cl = tracking_closed_loop(hinf.G, hinf.controller, 3)
+    dc = np.asarray(cl.dcgain())[:3, :]
+    np.testing.assert_allclose(dc, np.eye(3), atol=1e-8)  # integral action of W1
+    lin = hinf.linear_model
+    Acl, Bcl, Ccl = _closed_loop_with_disturbance(lin, hinf.G, hinf.K)
+    assert np.max(np.linalg.eigvals(Acl).real) < 0
+    dc_d = -Ccl @ np.linalg.solve(Acl, Bcl)
+    np.testing.assert_allclose(dc_d[:3], 0.0, atol=1e-8)
+
+
+def test_hinf_to_dict_is_json_ready(hinf):
+    import json
+
+    d = json.loads(json.dumps(hinf.to_dict()))
+    assert d["kind"] == "hinf"
+    assert d["order"] == 10
+    assert d["gamma"] == pytest.approx(hinf.gamma)
+    assert d["weights"]["crossover"] == HinfWeights().crossover
+
+
+def test_hinf_bad_arguments(model, hover):
+    with pytest.raises(DesignError, match="order must be between 3"):
+        design_hinf(model, op=hover, order=2)
+    with pytest.raises(DesignError, match="order must be an integer"):
+        design_hinf(model, op=hover, order=10.5)
+    with pytest.raises(DesignError, match="weights must be a HinfWeights"):
+        design_hinf(model, op=hover, weights={"crossover": 4})
+    with pytest.raises(DesignError, match=r"HinfWeights.crossover must be a finite number > 0"):
+        HinfWeights(crossover=-1.0)
+    from synthesis.errors import SynthesisError
+
+    with pytest.raises(SynthesisError, match="factor"):
+        design_hinf(model, op=hover, factor=0.9)
