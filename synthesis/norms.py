@@ -204,28 +204,80 @@ def _to_continuous(A, B, C, D):
     return Ac, Bc, Cc, Dc
 
 
-def _freqresp_max(A, B, C, D, w: float) -> float:
-    """Largest singular value of ``C (j w I - A)^-1 B + D`` (continuous time)."""
-    n = A.shape[0]
-    if n == 0:
-        G = D
-    else:
-        G = C @ np.linalg.solve(1j * w * np.eye(n) - A, B) + D
-    return float(np.linalg.norm(G, 2))
+class _Response:
+    """Largest singular value of ``G(j w) = C (j w I - A)^-1 B + D`` at many frequencies.
+
+    Uses the eigen-decomposition ``A = V diag(lam) V^-1`` (vectorised over frequencies) when ``V`` is
+    well conditioned, otherwise a linear solve per frequency. :meth:`exact` always uses a solve.
+    """
+
+    def __init__(self, A, B, C, D, lam, V):
+        self.A, self.B, self.C, self.D = A, B, C, D
+        self.n = A.shape[0]
+        self.lam = lam
+        self.modal = False
+        if V is not None:
+            try:
+                Vinv = np.linalg.inv(V)
+            except np.linalg.LinAlgError:
+                Vinv = None
+            if Vinv is not None and np.linalg.norm(V, 1) * np.linalg.norm(Vinv, 1) < 1e8:
+                self.modal = True
+                self.CV = C @ V
+                self.VB = Vinv @ B
+        self.vector = min(D.shape) == 1
+
+    def _smax(self, G: np.ndarray) -> np.ndarray:
+        if self.vector:
+            return np.sqrt(np.sum(np.abs(G) ** 2, axis=(1, 2)))
+        return np.linalg.svd(G, compute_uv=False)[:, 0]
+
+    def many(self, w: np.ndarray) -> np.ndarray:
+        w = np.asarray(w, dtype=float)
+        if self.modal:
+            R = 1.0 / (1j * w[:, None] - self.lam[None, :])
+            G = (self.CV[None, :, :] * R[:, None, :]) @ self.VB + self.D
+            return self._smax(G)
+        return np.array([self.exact(float(wi)) for wi in w])
+
+    def exact(self, w: float) -> float:
+        if math.isinf(w):
+            return float(np.linalg.norm(self.D, 2))
+        G = self.C @ np.linalg.solve(1j * w * np.eye(self.n) - self.A, self.B) + self.D
+        return float(np.linalg.norm(G, 2))
+
+
+def _refine(resp: _Response, w0: float, a: float, b: float, rounds: int) -> float:
+    """Local maximisation of ``sigma_max`` on ``[a, b]`` (contains ``w0``) by grid zooming."""
+    best_w, best_g = w0, float(resp.many(np.array([w0]))[0])
+    for _ in range(rounds):
+        if not b > a:
+            break
+        grid = np.linspace(a, b, 9)
+        g = resp.many(grid)
+        i = int(np.argmax(g))
+        if g[i] > best_g:
+            best_w, best_g = float(grid[i]), float(g[i])
+        else:
+            i = int(np.argmin(np.abs(grid - best_w)))
+        a, b = float(grid[max(i - 1, 0)]), float(grid[min(i + 1, 8)])
+    return best_w
 
 
 def _hamiltonian(A, B, C, D, gamma: float) -> np.ndarray:
     """Hamiltonian ``H(gamma)`` of eq. (3) of [1] (``gamma > sigma_max(D)``)."""
     p, m = D.shape
-    R = D.T @ D - gamma**2 * np.eye(m)
-    S = D @ D.T - gamma**2 * np.eye(p)
-    Rinv_Dt_C = np.linalg.solve(R, D.T @ C)
-    Rinv_Bt = np.linalg.solve(R, B.T)
-    H11 = A - B @ Rinv_Dt_C
-    H12 = -gamma * (B @ Rinv_Bt)
-    H21 = gamma * (C.T @ np.linalg.solve(S, C))
-    H22 = -H11.T
-    return np.block([[H11, H12], [H21, H22]])
+    if not np.any(D):
+        H11 = A
+        H12 = (B @ B.T) / gamma
+        H21 = -(C.T @ C) / gamma
+    else:
+        R = D.T @ D - gamma**2 * np.eye(m)
+        S = D @ D.T - gamma**2 * np.eye(p)
+        H11 = A - B @ np.linalg.solve(R, D.T @ C)
+        H12 = -gamma * (B @ np.linalg.solve(R, B.T))
+        H21 = gamma * (C.T @ np.linalg.solve(S, C))
+    return np.block([[H11, H12], [H21, -H11.T]])
 
 
 def _imag_axis_frequencies(H: np.ndarray) -> np.ndarray:
@@ -236,62 +288,72 @@ def _imag_axis_frequencies(H: np.ndarray) -> np.ndarray:
     missed crossing would stop the iteration early).
     """
     ev = np.linalg.eigvals(H)
-    scale = np.linalg.norm(H, 1)
+    scale = np.abs(H).sum(axis=0).max()
     tol = 1e-6 * np.maximum(np.abs(ev), 1e-6 * scale)
-    on_axis = np.abs(ev.real) < tol
-    w = np.abs(ev.imag[on_axis])
-    return np.unique(np.sort(w))
+    w = np.abs(ev.imag[np.abs(ev.real) < tol])
+    return np.unique(w)
 
 
-def _hinf_level_set(A, B, C, D, tol: float) -> tuple[float, float, float, float, int]:
+# refine the peak locally (cheap vectorised evaluations) when the Hamiltonian is large enough that
+# saving one of its eigenvalue problems pays for the evaluations
+_REFINE_MIN_STATES = 12
+_REFINE_ROUNDS = 6
+
+
+def _hinf_level_set(A, B, C, D, tol: float, lam, V) -> tuple[float, float, float, float, int]:
     """Bruinsma-Steinbuch iteration on a continuous-time system without imaginary-axis poles.
 
-    Returns ``(value, peak_frequency, lower, upper, iterations)``.
+    Returns ``(value, peak_frequency, lower, upper, iterations)``: ``value = lower`` is attained at
+    ``peak_frequency`` and ``lower <= norm <= upper <= (1 + 2 tol) lower``.
     """
+    n = A.shape[0]
+    resp = _Response(A, B, C, D, lam, V)
+    refine = n >= _REFINE_MIN_STATES and resp.modal
     sig_d = float(np.linalg.norm(D, 2)) if D.size else 0.0
     # Step 1 of [1]: initial lower bound from sigma_max(D), G(0) and the pole frequencies
-    gamma_lb, w_peak = sig_d, math.inf
-    poles = np.linalg.eigvals(A)
-    cands = [0.0]
-    cands += [abs(p) for p in poles]
-    cands += [abs(p.imag) for p in poles if p.imag > 0]
-    for w in sorted(set(cands)):
-        g = _freqresp_max(A, B, C, D, w)
-        if g > gamma_lb:
-            gamma_lb, w_peak = g, w
+    cands = np.unique(np.concatenate([[0.0], np.abs(lam), np.abs(lam.imag)]))
+    g = resp.many(cands)
+    k = int(np.argmax(g))
+    w_peak = float(cands[k])
+    if refine and w_peak > 0:
+        # resonance near a pole: search [w - 4|Re lam|, w + 4|Re lam|] around the nearest pole
+        near = lam[np.argmin(np.abs(np.abs(lam) - w_peak))]
+        h = 4.0 * max(abs(near.real), 1e-9 * w_peak)
+        w_peak = _refine(resp, w_peak, max(w_peak - h, 0.0), w_peak + h, _REFINE_ROUNDS)
+    gamma_lb = resp.exact(w_peak)
+    if sig_d >= gamma_lb:
+        gamma_lb, w_peak = sig_d, math.inf
     if gamma_lb == 0.0:  # G == 0
         return 0.0, 0.0, 0.0, 0.0, 0
     iterations = 0
-    gamma_ub = math.inf
     while iterations < _MAX_ITERATIONS:
         gamma = (1.0 + 2.0 * tol) * gamma_lb  # Step 2 of [1]
         iterations += 1
         w = _imag_axis_frequencies(_hamiltonian(A, B, C, D, gamma))
         if w.size == 0:  # Step 3: no imaginary eigenvalue -> gamma is an upper bound
-            gamma_ub = gamma
-            break
-        if w.size == 1:  # a single (double) crossing: the peak itself
-            mids = w
+            return gamma_lb, w_peak, gamma_lb, gamma, iterations
+        # Step 4: midpoints of consecutive crossings, eq. (9) ([2]: the set {sigma_max > gamma} is a
+        # union of such intervals)
+        mids = w if w.size == 1 else 0.5 * (w[:-1] + w[1:])
+        gm = resp.many(mids)
+        k = int(np.argmax(gm))
+        wk = float(mids[k])
+        if refine and w.size > 1:
+            wk = _refine(resp, wk, float(w[k]), float(w[k + 1]), _REFINE_ROUNDS)
+        gk = resp.exact(wk)
+        if gk > gamma_lb:
+            improved = gk > gamma
+            gamma_lb, w_peak = gk, wk
         else:
-            mids = 0.5 * (w[:-1] + w[1:])  # Step 4: midpoints of consecutive crossings, eq. (9)
-        improved = False
-        for wm in mids:
-            g = _freqresp_max(A, B, C, D, float(wm))
-            if g > gamma_lb:
-                if g > gamma:
-                    improved = True
-                gamma_lb, w_peak = g, float(wm)
+            improved = False
         if not improved:
             # no midpoint exceeds the level: in exact arithmetic some midpoint does when gamma < norm,
             # so the crossings found are numerical near-axis pairs around the peak: gamma is an upper bound
-            gamma_ub = gamma
-            break
-    else:  # pragma: no cover - quadratic convergence makes this practically unreachable
-        raise SynthesisError(
-            f"hinfnorm: level-set iteration did not converge in {_MAX_ITERATIONS} iterations "
-            f"(bracket [{gamma_lb}, {gamma_ub}]); try a larger tol"
-        )
-    return 0.5 * (gamma_lb + gamma_ub), w_peak, gamma_lb, gamma_ub, iterations
+            return gamma_lb, w_peak, gamma_lb, gamma, iterations
+    raise SynthesisError(  # pragma: no cover - quadratic convergence makes this practically unreachable
+        f"hinfnorm: level-set iteration did not converge in {_MAX_ITERATIONS} iterations "
+        f"(lower bound {gamma_lb}); try a larger tol"
+    )
 
 
 def hinfnorm(sys: Any, *, tol: float = 1e-10, linf: bool = False) -> NormResult:
@@ -303,8 +365,9 @@ def hinfnorm(sys: Any, *, tol: float = 1e-10, linf: bool = False) -> NormResult:
         System with p outputs, m inputs and n states (any shape, ``D != 0`` allowed), continuous or
         discrete time.
     tol : float
-        Relative tolerance: the result satisfies ``|value - norm| <= tol * norm`` (the iteration stops
-        with a bracket ``lower <= norm <= upper = (1 + 2 tol) lower``).
+        Relative tolerance: the iteration stops with a bracket ``lower <= norm <= upper =
+        (1 + 2 tol) lower``; ``value = lower`` is the largest singular value actually attained (at
+        ``peak_frequency``), so ``value <= norm <= (1 + 2 tol) value``.
     linf : bool
         If True, compute the L-infinity norm of a possibly unstable system (poles off the imaginary
         axis / unit circle); if False, an unstable system is an error.
@@ -338,30 +401,37 @@ def hinfnorm(sys: Any, *, tol: float = 1e-10, linf: bool = False) -> NormResult:
     if n == 0 or B.size == 0 or C.size == 0:
         val = float(np.linalg.norm(D, 2)) if D.size else 0.0
         return NormResult(val, 0.0, 0, "static", val, val, kind)
-    poles = np.linalg.eigvals(A)
-    if dt == 0:
-        margin = -poles.real
-        on_axis = np.abs(poles.real) <= 1e-12 * np.maximum(1.0, np.abs(poles))
-    else:
-        margin = 1.0 - np.abs(poles)
-        on_axis = np.abs(1.0 - np.abs(poles)) <= 1e-12
-    region = "imaginary axis" if dt == 0 else "unit circle"
-    if np.any(on_axis):
-        bad = poles[on_axis][0]
-        raise SynthesisError(
-            f"sys has a pole on the {region} ({bad:.6g}); its {'L' if linf else 'H'}-infinity norm is "
-            "infinite (remove the marginal mode, e.g. shift an integrator to -eps, or use a minimal realisation)"
-        )
-    if not linf and np.any(margin <= 0):
-        bad = poles[np.argmin(margin)]
-        raise SynthesisError(
-            f"sys is unstable (pole {bad:.6g}); the H-infinity norm is defined for stable systems only: "
-            "pass linf=True for the L-infinity norm"
-        )
     if dt > 0:
+        poles_d = np.linalg.eigvals(A)
+        margin = 1.0 - np.abs(poles_d)
+        if np.any(np.abs(margin) <= 1e-12):
+            raise SynthesisError(
+                f"sys has a pole on the unit circle ({poles_d[np.abs(margin) <= 1e-12][0]:.6g}); its "
+                f"{'L' if linf else 'H'}-infinity norm is infinite (remove the marginal mode or use a "
+                "minimal realisation)"
+            )
+        if not linf and np.any(margin <= 0):
+            raise SynthesisError(
+                f"sys is unstable (pole {poles_d[np.argmin(margin)]:.6g}); the H-infinity norm is defined "
+                "for stable systems only: pass linf=True for the L-infinity norm"
+            )
         A, B, C, D = _to_continuous(A, B, C, D)
     A, B, C = _balance(A, B, C)
-    value, w_peak, lo, hi, its = _hinf_level_set(A, B, C, D, float(tol))
+    lam, V = np.linalg.eig(A)
+    if dt == 0:
+        on_axis = np.abs(lam.real) <= 1e-12 * np.maximum(1.0, np.abs(lam))
+        if np.any(on_axis):
+            raise SynthesisError(
+                f"sys has a pole on the imaginary axis ({lam[on_axis][0]:.6g}); its "
+                f"{'L' if linf else 'H'}-infinity norm is infinite (remove the marginal mode, e.g. shift "
+                "an integrator to -eps, or use a minimal realisation)"
+            )
+        if not linf and np.any(lam.real >= 0):
+            raise SynthesisError(
+                f"sys is unstable (pole {lam[np.argmax(lam.real)]:.6g}); the H-infinity norm is defined "
+                "for stable systems only: pass linf=True for the L-infinity norm"
+            )
+    value, w_peak, lo, hi, its = _hinf_level_set(A, B, C, D, float(tol), lam, V)
     if dt > 0:
         w_peak = (math.pi if math.isinf(w_peak) else 2.0 * math.atan(w_peak)) / dt
     return NormResult(float(value), float(w_peak), its, "level-set", float(lo), float(hi), kind)
@@ -435,14 +505,16 @@ def sigma(sys: Any, omega: Any) -> SigmaResponse:
     k = min(D.shape)
     vals = np.empty((len(w), k))
     eye = np.eye(n)
-    for i, wi in enumerate(w):
-        s = 1j * wi if dt == 0 else np.exp(1j * wi * dt)
+    s = 1j * w if dt == 0 else np.exp(1j * w * dt)
+    chunk = max(1, 2**18 // max(1, n * n))
+    for start in range(0, len(w), chunk):
+        sl = slice(start, start + chunk)
         if n:
             try:
-                G = C @ np.linalg.solve(s * eye - A, B) + D
+                G = C @ np.linalg.solve(s[sl, None, None] * eye - A, B) + D
             except np.linalg.LinAlgError as exc:
-                raise SynthesisError(f"sigma: sys has a pole at omega = {wi} rad/s") from exc
+                raise SynthesisError("sigma: sys has a pole at one of the frequencies omega") from exc
         else:
-            G = D.astype(complex)
-        vals[i] = np.linalg.svd(G, compute_uv=False)[:k]
+            G = np.broadcast_to(D.astype(complex), (len(s[sl]),) + D.shape)
+        vals[sl] = np.linalg.svd(G, compute_uv=False)[:, :k]
     return SigmaResponse(w, vals)
