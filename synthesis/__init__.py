@@ -18,6 +18,7 @@ _EXPORTS: dict[str, str] = {
     "ncfsyn": "loopshaping", "ncfmargin": "loopshaping", "NcfResult": "loopshaping",
     "balred": "reduce", "ReductionResult": "reduce",
     "lqg": "lqg", "LqgResult": "lqg", "to_unity_feedback": "lqg",
+    "binomial_q": "dob", "lead": "dob", "dob": "dob", "DobResult": "dob", "fast_polynomial_check": "dob",
 }
 
 __all__ = sorted(_EXPORTS)
