@@ -17,8 +17,8 @@ _EXPORTS: dict[str, str] = {
     "Certificate": "certify", "bounded_real_certificate": "certify", "certify_hinf": "certify", "verify_json": "certify", "solve_sdp": "lmi",
     "ncfsyn": "loopshaping", "ncfmargin": "loopshaping", "NcfResult": "loopshaping",
     "balred": "reduce", "ReductionResult": "reduce",
-    "lqg": "lqg", "LqgResult": "lqg", "to_unity_feedback": "lqg",
-    "binomial_q": "dob", "lead": "dob", "dob": "dob", "DobResult": "dob", "fast_polynomial_check": "dob",
+    "LqgResult": "lqg", "to_unity_feedback": "lqg",  # lqg(): synthesis.lqg.lqg (name = module)
+    "binomial_q": "dob", "lead": "dob", "DobResult": "dob", "fast_polynomial_check": "dob",  # dob(): synthesis.dob.dob
 }
 
 __all__ = sorted(_EXPORTS)
