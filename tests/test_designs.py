@@ -175,3 +175,93 @@ def test_hinf_bad_arguments(model, hover):
 
     with pytest.raises(SynthesisError, match="factor"):
         design_hinf(model, op=hover, factor=0.9)
+
+
+# ------------------------------------------------------------------------------------------------
+# LQG + DOB (section 3.2)
+
+
+@pytest.fixture(scope="module")
+def dobd(model, hover):
+    from mheli_sym.designs_dob import design_dob
+
+    return design_dob(model, op=hover)
+
+
+def test_dob_closed_loops_stable(dobd):
+    assert _max_real_pole_feedback(dobd.G, dobd.K) < 0.0
+    assert _max_real_pole_feedback(dobd.G, dobd.K_lqg) < 0.0
+    assert np.max(dobd.poles.real) < 0.0
+    assert list(dobd.controller.input_labels) == [
+        "phi", "theta", "psi", "p", "q", "r", "phi_ref", "theta_ref", "psi_ref"]
+    assert list(dobd.controller.output_labels) == ["uphi", "utheta", "upsi"]
+
+
+def test_dob_rules_of_thumb_and_nominal_models(dobd):
+    for axis, obs in enumerate(dobd.observers):
+        n = obs.relative_degree
+        assert n == 3  # motor + double integrator: uphi -> phi
+        m = obs.q_total.nstates - (1 if dobd.settings.lead is not None else 0)
+        assert m <= n + 3
+        assert obs.omega_c < 2.0 * obs.pn_cutoff
+        # nominal model taken while rotating at the constant rate about the channel's own axis
+        rates = np.asarray(dobd.nominal_ops[axis].x)[9:12]
+        expected = np.zeros(3)
+        expected[axis] = dobd.settings.rate
+        np.testing.assert_allclose(rates, expected, atol=1e-12)
+        assert dobd.nominal_ops[axis].residual_rotational < 1e-9
+    for fp in dobd.fast_polynomial:
+        assert fp.passed
+
+
+def test_dob_rejects_constant_dp_where_lqg_alone_does_not(dobd):
+    lin = dobd.linear_model
+    for K, rejects in ((dobd.K, True), (dobd.K_lqg, False)):
+        Acl, Bcl, Ccl = _closed_loop_with_disturbance(lin, dobd.G, K)
+        assert np.max(np.linalg.eigvals(Acl).real) < 0
+        dc = -Ccl @ np.linalg.solve(Acl, Bcl)  # steady-state angles per unit dp, dq, dr
+        if rejects:
+            np.testing.assert_allclose(dc[:3], 0.0, atol=1e-9)
+        else:
+            assert np.min(np.abs(np.diag(dc[:3]))) > 1e-4
+
+
+def test_dob_tracks_references(dobd):
+    from synthesis.lqg import tracking_closed_loop
+
+    for ctrl in (dobd.controller, dobd.lqg_controller):
+        cl = tracking_closed_loop(dobd.G, ctrl, 3)
+        np.testing.assert_allclose(np.asarray(cl.dcgain())[:3, :], np.eye(3), atol=1e-8)
+
+
+def test_dob_composition_matches_fig8_pointwise(dobd):
+    """u = u_c - d_hat with d_hat_i = obs_i(u_i, y_i), solved frequency by frequency."""
+    for w in (0.05, 1.3, 27.0):
+        s = 1j * w
+        Kc = np.asarray(dobd.lqg_controller(s))  # (3, 9): [y; r] -> u_c
+        Fu = np.zeros((3, 3), dtype=complex)
+        Fy = np.zeros((3, 9), dtype=complex)
+        for i, obs in enumerate(dobd.observers):
+            r = np.asarray(obs.observer(s)).reshape(1, 2)  # inputs [u_i, y_i]
+            Fu[i, i] = r[0, 0]
+            Fy[i, i] = r[0, 1]  # y_i is controller input i (phi, theta, psi)
+        expected = np.linalg.solve(np.eye(3) + Fu, Kc - Fy)
+        # structurally zero cross-couplings come out at round-off of the largest entry
+        np.testing.assert_allclose(np.asarray(dobd.controller(s)), expected, rtol=1e-8,
+                                   atol=1e-7 * np.max(np.abs(expected)))
+
+
+def test_dob_to_dict_and_bad_settings(model, hover, dobd):
+    import json
+
+    from mheli_sym.designs_dob import DobSettings, design_dob
+
+    d = json.loads(json.dumps(dobd.to_dict()))
+    assert d["kind"] == "dob"
+    assert len(d["channels"]) == 3
+    with pytest.raises(DesignError, match=r"q_order_offset must be an integer m - n in 0..3"):
+        DobSettings(q_order_offset=4)
+    with pytest.raises(DesignError, match=r"lead must be a pair"):
+        DobSettings(lead=(1.0,))
+    with pytest.raises(DesignError, match="settings must be a DobSettings"):
+        design_dob(model, op=hover, settings={"rate": 2.0})
