@@ -30,6 +30,7 @@ certificates are re-verified with them.
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import asdict, dataclass
 from typing import Any
 
@@ -163,7 +164,9 @@ def solve_sdp(
         for inv in inverse_data:
             if getattr(inv, "solver_options", ()) is None:
                 inv.solver_options = dict(solver_options)
-        problem.unpack_results(raw, chain, inverse_data)
+        with warnings.catch_warnings():  # cvxpy's "may be inaccurate" warning: the status is handled below
+            warnings.simplefilter("ignore", UserWarning)
+            problem.unpack_results(raw, chain, inverse_data)
     except cp.error.SolverError as exc:
         raise SolverError(f"{what}: solver {solver} failed ({exc})", status="SolverError") from exc
     except cp.error.DCPError as exc:  # pragma: no cover - programming error in the caller's problem
