@@ -52,6 +52,7 @@ import numpy as np
 from . import airframe_checks as chk
 from .airframe_checks import Where
 from .allocation import (
+    allocation_violations,
     contribution_matrix,
     derive_allocation,
     effectiveness,
@@ -247,6 +248,16 @@ class Airframe:
         return bool(np.any(np.abs(self.axes[:, :2]) > 1e-12))
 
     @property
+    def allocation_is_paper_form(self) -> bool:
+        """True when D_s has the structure of eq. (9): ``D_s = k_ji e_ji`` with ``k_ji`` in (0, 1].
+
+        Always true for an explicit ``[allocation] D_s`` (validated) and for symmetric layouts; a
+        derived D_s (pseudo-inverse, exact decoupling) of an asymmetric layout may have small entries
+        of the opposite sign to E, and then this is False.
+        """
+        return not allocation_violations(self.contribution, self.allocation)
+
+    @property
     def max_thrust(self) -> float:
         """Total upward thrust at U = 1 on every motor [N]: sum of K_T,i motor_gain_i^2 (-a_z,i)."""
         return float(np.sum(self.thrust_coefficients * self.motor_gains**2 * -self.axes[:, 2]))
@@ -273,6 +284,7 @@ class Airframe:
             "contribution": self.contribution.tolist(),
             "allocation": self.allocation.tolist(),
             "allocation_explicit": self.allocation_matrix is not None,
+            "allocation_is_paper_form": self.allocation_is_paper_form,
             "max_thrust": self.max_thrust,
             "thrust_to_weight": self.thrust_to_weight,
         }

@@ -93,7 +93,7 @@ def uncontrollable_axis(eff6: np.ndarray, rtol: float = 1e-9) -> tuple[str | Non
         if zero_rows[j]:
             return axis, rank_total
         s = np.linalg.svd(m[: j + 1], compute_uv=False)
-        if s[-1] <= rtol * max(1.0, s[0]):
+        if s.size < j + 1 or s[-1] <= rtol * max(1.0, s[0]):   # fewer rotors than axes so far
             return axis, rank_total
     return None, rank_total
 
