@@ -645,3 +645,33 @@ def test_px4_layouts_with_fewer_than_4_rotors_are_not_airframes(name, axis):
                                             r"cannot be controlled; it has [23] rotor\(s\).*still loads as a layout"):
         make_airframe(name="x", mass=1.0, inertia=[0.01, 0.01, 0.02], layout=f"px4:{name}", arm_length=0.2,
                       rotor_default=PX4_DEFAULT)
+
+
+# ---------------------------------------------------------------- the examples through the model
+
+def test_paper_and_geometry_forms_give_the_same_model():
+    from mheli_sym.model import UniversalModel
+
+    a = UniversalModel(load_airframe(AIRFRAMES / "paper_quad.toml"))
+    b = UniversalModel(load_airframe(AIRFRAMES / "quad_x.toml"))
+    rng = np.random.default_rng(7)
+    for _ in range(5):
+        x = rng.normal(size=16) * 0.5
+        x[12:] = rng.uniform(300, 900, 4)
+        u = rng.uniform(0, 1, 4)
+        d = rng.normal(size=6)
+        np.testing.assert_allclose(np.asarray(a.dynamics(x, u, d)), np.asarray(b.dynamics(x, u, d)),
+                                   rtol=1e-13, atol=1e-12)
+
+
+@pytest.mark.parametrize("stem", EXAMPLES)
+def test_every_example_hovers(stem):
+    from mheli_sym.model import UniversalModel
+
+    af = load_airframe(AIRFRAMES / f"{stem}.toml")
+    op = UniversalModel(af).trim_hover()
+    assert op.residual <= 1e-9
+    assert np.all((op.U > 0.5) & (op.U < 0.66))
+    w = np.asarray(op.x)[12:]
+    np.testing.assert_allclose(np.sum(af.thrust_coefficients * w**2 * -af.axes[:, 2]), af.mass * af.gravity,
+                               rtol=1e-9)
