@@ -16,6 +16,7 @@ from collections.abc import Sequence
 # modules that contribute sub-commands, in help order
 COMMAND_MODULES: tuple[str, ...] = (
     "mheli_sym.cli_model",
+    "mheli_sym.cli_sim",
 )
 
 
