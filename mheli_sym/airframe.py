@@ -462,7 +462,13 @@ def make_airframe(
                 "missing: a PX4 layout needs thrust_coefficient [N/(rad/s)^2] in [rotor_default] (K_T of a Ct = 1 rotor)")
         kt0 = chk.positive(default["thrust_coefficient"], dwhere.at("thrust_coefficient"),
                            unit=_UNITS["thrust_coefficient"])
-        geometry = load_px4_geometry(layout, base_dir=base_dir)
+        try:
+            geometry = load_px4_geometry(layout, base_dir=base_dir)
+        except AirframeError as exc:   # name the airframe file too
+            text = str(exc)
+            if exc.file is None and exc.key == "layout":
+                raise where.at("layout").error(text.removeprefix("key 'layout': ")) from None
+            raise where.at("layout").error(f"in the PX4 geometry file: {text}") from None
         tables = px4_rotor_tables(geometry, arm_length=length, thrust_coefficient=kt0)
         default = {k: v for k, v in default.items() if k != "thrust_coefficient"}
         allow_zero_torque = True

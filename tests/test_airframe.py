@@ -635,7 +635,16 @@ def test_unknown_px4_layout_has_did_you_mean():
 
 def test_missing_px4_file(tmp_path):
     text = (AIRFRAMES / "px4_hex_x.toml").read_text().replace('"px4:hex_x"', '"nowhere.toml"')
-    with pytest.raises(AirframeError, match=r"key 'layout': PX4 geometry file 'nowhere\.toml' not found"):
+    with pytest.raises(AirframeError, match=r"af\.toml: key 'layout': PX4 geometry file 'nowhere\.toml' not found"):
+        load_airframe(write(tmp_path, text))
+
+
+def test_bad_px4_file_names_both_files(tmp_path):
+    px4_text = (REPO / "mheli_sym/data/px4/quad_x.toml").read_text().replace("Ct        = 1.0", "Ct        = -1.0")
+    write(tmp_path, px4_text, "my4.toml")
+    text = (AIRFRAMES / "px4_hex_x.toml").read_text().replace('"px4:hex_x"', '"my4.toml"')
+    with pytest.raises(AirframeError, match=r"af\.toml: key 'layout': in the PX4 geometry file: .*my4\.toml: "
+                                            r"key 'rotors\.Ct': rotor 1 of 4 \('front_right'\): must be > 0"):
         load_airframe(write(tmp_path, text))
 
 
