@@ -15,6 +15,7 @@ _EXPORTS: dict[str, str] = {
     "SolverError": "errors",
     "hinfnorm": "norms", "h2norm": "norms", "sigma": "norms", "NormResult": "norms",
     "Certificate": "certify", "bounded_real_certificate": "certify", "certify_hinf": "certify", "verify_json": "certify", "solve_sdp": "lmi",
+    "controller_to_json": "serialize", "controller_from_json": "serialize", "save_controller": "serialize", "load_controller": "serialize", "discretize": "serialize", "controller_to_c": "serialize",
     "ncfsyn": "loopshaping", "ncfmargin": "loopshaping", "NcfResult": "loopshaping",
     "balred": "reduce", "ReductionResult": "reduce",
     "LqgResult": "lqg", "to_unity_feedback": "lqg",  # lqg(): synthesis.lqg.lqg (name = module)
