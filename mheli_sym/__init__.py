@@ -22,6 +22,7 @@ _EXPORTS: dict[str, str] = {
     "Rotor": "airframe",
     "load_airframe": "airframe",
     "make_airframe": "airframe",
+    "reference_airframe_path": "airframe",
     "Spin": "frames",
     "MheliError": "errors",
     "AirframeError": "errors",
