@@ -20,6 +20,7 @@ _EXPORTS: dict[str, str] = {
     "balred": "reduce", "ReductionResult": "reduce",
     "LqgResult": "lqg", "to_unity_feedback": "lqg",  # lqg(): synthesis.lqg.lqg (name = module)
     "binomial_q": "dob", "lead": "dob", "DobResult": "dob", "fast_polynomial_check": "dob",  # dob(): synthesis.dob.dob
+    "loop_sensitivities": "analysis", "robust_stability": "analysis", "mixed_sensitivity": "analysis", "loop_margins": "analysis", "loop_sigma": "analysis", "CriterionResult": "analysis",
 }
 
 __all__ = sorted(_EXPORTS)
