@@ -527,135 +527,6 @@ def test_all_rotors_pointing_sideways_cannot_thrust():
         make_airframe(**geometry(rotors=rotors))
 
 
-# ---------------------------------------------------------------- explicit D_s
-
-def test_explicit_allocation_is_kept():
-    d_s = (0.8 * np.array(E_X, dtype=float).T).tolist()
-    af = make_airframe(**paper(allocation={"D_s": d_s}))
-    np.testing.assert_array_equal(af.allocation, d_s)
-    assert af.allocation_is_paper_form
-    af2 = make_airframe(**paper(allocation=d_s))           # a bare matrix is accepted in Python
-    np.testing.assert_array_equal(af2.allocation, d_s)
-
-
-@pytest.mark.parametrize(
-    "row, col, value, message",
-    [
-        (1, 1, 1.5, r"rotor 2 of 4 \('rotor2'\): D_s entry \(row 2, column uphi\) is 1\.5: k = \|D_s\| = 1\.5 is above 1; eq\. \(9\)"),
-        (0, 2, -0.5, r"rotor 1 of 4 \('rotor1'\): D_s entry \(row 1, column utheta\) is -0\.5: its sign is opposite to e = \+1"),
-        (3, 3, 0.0, r"rotor 4 of 4 \('rotor4'\): D_s entry \(row 4, column upsi\) is 0, i\.e\. k = 0, but k must be in \(0, 1\]"),
-    ],
-)
-def test_bad_explicit_allocation(row, col, value, message):
-    d_s = np.array(E_X, dtype=float).T
-    d_s[row, col] = value
-    with pytest.raises(AirframeError, match=r"key 'allocation\.D_s': " + message):
-        make_airframe(**paper(allocation={"D_s": d_s.tolist()}))
-
-
-def test_allocation_nonzero_where_e_is_zero():
-    d_s = np.array(E_PLUS, dtype=float).T
-    d_s[0, 2] = 0.3      # the right rotor has no pitch arm
-    with pytest.raises(AirframeError, match=r"D_s entry \(row 1, column utheta\) is 0\.3 but E has e = 0 there, so it must be 0"):
-        make_airframe(**paper(E_PLUS, allocation={"D_s": d_s.tolist()}))
-
-
-def test_allocation_wrong_shape(tmp_path):
-    text = PAPER_TEXT.replace("    [1, -1, -1, -1],\n]", "]")
-    with pytest.raises(AirframeError, match=r"af\.toml: key 'allocation\.D_s': must be D_s: 4 rows .*expected 4 rows, got 3"):
-        load_airframe(write(tmp_path, text))
-
-
-def test_allocation_table_needs_d_s():
-    with pytest.raises(AirframeError, match=r"key 'allocation\.D_s': missing required key 'D_s' in \[allocation\]"):
-        make_airframe(**paper(allocation={}))
-
-
-def test_singular_explicit_allocation():
-    """A D_s with eq. (9)'s signs and magnitudes whose utheta column acts like a mix of the others.
-
-    Layout and D_s were found by a random search (column 3 then projected onto the others in wrench
-    space); the test checks independently that the D_s has the structure and is singular.
-    """
-    rotors = [
-        {"name": "a", "position": [0.3, 0.05, 0.0], "direction": "CCW"},
-        {"name": "b", "position": [-0.3, 0.25, 0.0], "direction": "CW"},
-        {"name": "c", "position": [0.05, -0.3, 0.0], "direction": "CW"},
-        {"name": "d", "position": [-0.2, -0.2, 0.0], "direction": "CCW"},
-    ]
-    d_s = np.array([
-        [0.262322065967, -0.61941959581, 0.14375912007, 0.090614999609],
-        [0.990097126519, -0.020105846665, -0.011060405597, -0.106242700552],
-        [0.709959361638, 0.027318987655, 0.72613184686, -0.87515024365],
-        [0.905050989272, 0.122771719758, -0.33874917522, 0.189083066931],
-    ])
-    pos = np.array([r["position"] for r in rotors])
-    spin = np.array([1.0, -1.0, -1.0, 1.0])
-    ratio = PHYS["torque_coefficient"] / PHYS["thrust_coefficient"]
-    m = np.vstack([np.ones(4), -pos[:, 1], pos[:, 0], spin * ratio])     # thrust-up, roll, pitch, yaw
-    assert np.all(np.sign(d_s) == np.sign(m).T) and np.all(np.abs(d_s) <= 1.0)
-    s = np.linalg.svd(m @ d_s, compute_uv=False)
-    assert s[-1] < 1e-10 * s[0]
-    with pytest.raises(AirframeError, match=r"key 'allocation\.D_s': D_s maps the 4 virtual inputs onto fewer than 4 independent axes"):
-        make_airframe(**geometry(rotors=rotors, allocation={"D_s": d_s.tolist()}))
-    d_s[:, 2] *= 0.9
-    d_s[2, 2] = 1.0     # no longer a combination: accepted
-    af = make_airframe(**geometry(rotors=rotors, allocation={"D_s": d_s.tolist()}))
-    np.testing.assert_array_equal(af.allocation, d_s)
-
-
-# ---------------------------------------------------------------- PX4 layouts in airframe files
-
-PX4_DEFAULT = dict(thrust_coefficient=1e-5, motor_time_constant=0.02, motor_gain=1000.0)
-
-
-def test_px4_layout_needs_arm_length():
-    with pytest.raises(AirframeError, match=r"key 'arm_length': missing: a PX4 layout needs arm_length \[m\]"):
-        make_airframe(name="x", mass=1.0, inertia=[0.01, 0.01, 0.02], layout="px4:quad_x", rotor_default=PX4_DEFAULT)
-
-
-def test_px4_layout_rejects_torque_coefficient():
-    with pytest.raises(AirframeError, match=r"unknown key 'torque_coefficient' in \[rotor_default\] of a PX4 layout.*C_Q = Cm \* arm_length"):
-        make_airframe(name="x", mass=1.0, inertia=[0.01, 0.01, 0.02], layout="px4:quad_x", arm_length=0.2,
-                      rotor_default=dict(PX4_DEFAULT, torque_coefficient=1e-7))
-
-
-def test_px4_layout_needs_thrust_coefficient():
-    default = {k: v for k, v in PX4_DEFAULT.items() if k != "thrust_coefficient"}
-    with pytest.raises(AirframeError, match=r"key 'rotor_default\.thrust_coefficient': missing: a PX4 layout needs thrust_coefficient"):
-        make_airframe(name="x", mass=1.0, inertia=[0.01, 0.01, 0.02], layout="px4:quad_x", arm_length=0.2,
-                      rotor_default=default)
-
-
-def test_unknown_px4_layout_has_did_you_mean():
-    with pytest.raises(AirframeError, match=r"key 'layout': unknown PX4 layout 'px4:quad_xx'; did you mean 'px4:quad_x'\?"):
-        make_airframe(name="x", mass=1.0, inertia=[0.01, 0.01, 0.02], layout="px4:quad_xx", arm_length=0.2,
-                      rotor_default=PX4_DEFAULT)
-
-
-def test_missing_px4_file(tmp_path):
-    text = (AIRFRAMES / "px4_hex_x.toml").read_text().replace('"px4:hex_x"', '"nowhere.toml"')
-    with pytest.raises(AirframeError, match=r"af\.toml: key 'layout': PX4 geometry file 'nowhere\.toml' not found"):
-        load_airframe(write(tmp_path, text))
-
-
-def test_bad_px4_file_names_both_files(tmp_path):
-    px4_text = (REPO / "mheli_sym/data/px4/quad_x.toml").read_text().replace("Ct        = 1.0", "Ct        = -1.0")
-    write(tmp_path, px4_text, "my4.toml")
-    text = (AIRFRAMES / "px4_hex_x.toml").read_text().replace('"px4:hex_x"', '"my4.toml"')
-    with pytest.raises(AirframeError, match=r"af\.toml: key 'layout': in the PX4 geometry file: .*my4\.toml: "
-                                            r"key 'rotors\.Ct': rotor 1 of 4 \('front_right'\): must be > 0"):
-        load_airframe(write(tmp_path, text))
-
-
-@pytest.mark.parametrize("name, axis", [("tri_y", "yaw"), ("twin_engine", "pitch")])
-def test_px4_layouts_with_fewer_than_4_rotors_are_not_airframes(name, axis):
-    with pytest.raises(AirframeError, match=rf"key 'layout': the rotor layout cannot control every axis: .*-> {axis} "
-                                            r"cannot be controlled; it has [23] rotor\(s\).*still loads as a layout"):
-        make_airframe(name="x", mass=1.0, inertia=[0.01, 0.01, 0.02], layout=f"px4:{name}", arm_length=0.2,
-                      rotor_default=PX4_DEFAULT)
-
-
 # ---------------------------------------------------------------- the examples through the model
 
 def test_paper_and_geometry_forms_give_the_same_model():
@@ -684,3 +555,23 @@ def test_every_example_hovers(stem):
     w = np.asarray(op.x)[12:]
     np.testing.assert_allclose(np.sum(af.thrust_coefficients * w**2 * -af.axes[:, 2]), af.mass * af.gravity,
                                rtol=1e-9)
+
+
+def test_paper_form_with_bare_matrix_arm_and_names():
+    af = make_airframe(name="q", mass=1.5, inertia=[0.02, 0.02, 0.04], contribution=np.array(E_X), arm=[0.2] * 4,
+                       rotor_names=["a", "b", "c", "d"], rotor_default=PHYS)
+    assert af.rotor_names == ("a", "b", "c", "d")
+    np.testing.assert_array_equal(af.declared_contribution, E_X)
+    with pytest.raises(AirframeError, match=r"key 'arm': give arm and names inside the \[contribution\] table, not twice"):
+        make_airframe(**paper(arm=0.2))
+    with pytest.raises(AirframeError, match=r"key 'contribution\.arm': missing: the paper form needs arm"):
+        make_airframe(name="q", mass=1.5, inertia=[0.02, 0.02, 0.04], contribution=E_X, rotor_default=PHYS)
+
+
+def test_numpy_inputs_are_accepted():
+    rotors = [dict(r, position=np.array(r["position"])) for r in X_ROTORS]
+    af = make_airframe(**geometry(rotors=rotors, inertia=np.diag([0.02, 0.02, 0.04]), mass=np.float64(1.5),
+                                  drag=np.array([0.1, 0.1, 0.2])))
+    assert af.mass == 1.5 and isinstance(af.mass, float)
+    with pytest.raises(AirframeError, match=r"key 'rotors\.position'.*1-D"):
+        make_airframe(**geometry(rotors=[dict(X_ROTORS[0], position=np.zeros((3, 1)))] + X_ROTORS[1:]))

@@ -9,6 +9,7 @@ import pytest
 from conftest import AIRFRAMES
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+from test_airframe import E_PLUS, E_X, PAPER_TEXT, geometry, paper, write
 
 from mheli_sym.airframe import load_airframe, make_airframe
 from mheli_sym.allocation import (
@@ -19,6 +20,7 @@ from mheli_sym.allocation import (
     effectiveness,
     uncontrollable_axis,
 )
+from mheli_sym.errors import AirframeError
 
 PHYS = dict(thrust_coefficient=1.0e-5, torque_coefficient=1.6e-7, motor_time_constant=0.02, motor_gain=1000.0)
 RATIO = PHYS["torque_coefficient"] / PHYS["thrust_coefficient"]
@@ -210,3 +212,80 @@ def test_random_paper_structured_allocation_is_accepted(kwargs, k):
     else:
         with pytest.raises(ValueError, match="fewer than 4 independent axes"):
             make_airframe(**kwargs, allocation=d_s)
+
+
+# ---------------------------------------------------------------- explicit D_s
+
+def test_explicit_allocation_is_kept():
+    d_s = (0.8 * np.array(E_X, dtype=float).T).tolist()
+    af = make_airframe(**paper(allocation={"D_s": d_s}))
+    np.testing.assert_array_equal(af.allocation, d_s)
+    assert af.allocation_is_paper_form
+    af2 = make_airframe(**paper(allocation=d_s))           # a bare matrix is accepted in Python
+    np.testing.assert_array_equal(af2.allocation, d_s)
+
+
+@pytest.mark.parametrize(
+    "row, col, value, message",
+    [
+        (1, 1, 1.5, r"rotor 2 of 4 \('rotor2'\): D_s entry \(row 2, column uphi\) is 1\.5: k = \|D_s\| = 1\.5 is above 1; eq\. \(9\)"),
+        (0, 2, -0.5, r"rotor 1 of 4 \('rotor1'\): D_s entry \(row 1, column utheta\) is -0\.5: its sign is opposite to e = \+1"),
+        (3, 3, 0.0, r"rotor 4 of 4 \('rotor4'\): D_s entry \(row 4, column upsi\) is 0, i\.e\. k = 0, but k must be in \(0, 1\]"),
+    ],
+)
+def test_bad_explicit_allocation(row, col, value, message):
+    d_s = np.array(E_X, dtype=float).T
+    d_s[row, col] = value
+    with pytest.raises(AirframeError, match=r"key 'allocation\.D_s': " + message):
+        make_airframe(**paper(allocation={"D_s": d_s.tolist()}))
+
+
+def test_allocation_nonzero_where_e_is_zero():
+    d_s = np.array(E_PLUS, dtype=float).T
+    d_s[0, 2] = 0.3      # the right rotor has no pitch arm
+    with pytest.raises(AirframeError, match=r"D_s entry \(row 1, column utheta\) is 0\.3 but E has e = 0 there, so it must be 0"):
+        make_airframe(**paper(E_PLUS, allocation={"D_s": d_s.tolist()}))
+
+
+def test_allocation_wrong_shape(tmp_path):
+    text = PAPER_TEXT.replace("    [1, -1, -1, -1],\n]", "]")
+    with pytest.raises(AirframeError, match=r"af\.toml: key 'allocation\.D_s': must be D_s: 4 rows .*expected 4 rows, got 3"):
+        load_airframe(write(tmp_path, text))
+
+
+def test_allocation_table_needs_d_s():
+    with pytest.raises(AirframeError, match=r"key 'allocation\.D_s': missing required key 'D_s' in \[allocation\]"):
+        make_airframe(**paper(allocation={}))
+
+
+def test_singular_explicit_allocation():
+    """A D_s with eq. (9)'s signs and magnitudes whose utheta column acts like a mix of the others.
+
+    Layout and D_s were found by a random search (column 3 then projected onto the others in wrench
+    space); the test checks independently that the D_s has the structure and is singular.
+    """
+    rotors = [
+        {"name": "a", "position": [0.3, 0.05, 0.0], "direction": "CCW"},
+        {"name": "b", "position": [-0.3, 0.25, 0.0], "direction": "CW"},
+        {"name": "c", "position": [0.05, -0.3, 0.0], "direction": "CW"},
+        {"name": "d", "position": [-0.2, -0.2, 0.0], "direction": "CCW"},
+    ]
+    d_s = np.array([
+        [0.262322065967, -0.61941959581, 0.14375912007, 0.090614999609],
+        [0.990097126519, -0.020105846665, -0.011060405597, -0.106242700552],
+        [0.709959361638, 0.027318987655, 0.72613184686, -0.87515024365],
+        [0.905050989272, 0.122771719758, -0.33874917522, 0.189083066931],
+    ])
+    pos = np.array([r["position"] for r in rotors])
+    spin = np.array([1.0, -1.0, -1.0, 1.0])
+    ratio = PHYS["torque_coefficient"] / PHYS["thrust_coefficient"]
+    m = np.vstack([np.ones(4), -pos[:, 1], pos[:, 0], spin * ratio])     # thrust-up, roll, pitch, yaw
+    assert np.all(np.sign(d_s) == np.sign(m).T) and np.all(np.abs(d_s) <= 1.0)
+    s = np.linalg.svd(m @ d_s, compute_uv=False)
+    assert s[-1] < 1e-10 * s[0]
+    with pytest.raises(AirframeError, match=r"key 'allocation\.D_s': D_s maps the 4 virtual inputs onto fewer than 4 independent axes"):
+        make_airframe(**geometry(rotors=rotors, allocation={"D_s": d_s.tolist()}))
+    d_s[:, 2] *= 0.9
+    d_s[2, 2] = 1.0     # no longer a combination: accepted
+    af = make_airframe(**geometry(rotors=rotors, allocation={"D_s": d_s.tolist()}))
+    np.testing.assert_array_equal(af.allocation, d_s)

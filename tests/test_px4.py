@@ -14,9 +14,9 @@ import tomllib
 
 import numpy as np
 import pytest
-from conftest import REPO
+from conftest import AIRFRAMES, REPO
 
-from mheli_sym.airframe import make_airframe
+from mheli_sym.airframe import load_airframe, make_airframe
 from mheli_sym.allocation import effectiveness
 from mheli_sym.errors import AirframeError
 from mheli_sym.px4 import load_px4_geometry, px4_layout_names, px4_rotor_tables
@@ -165,3 +165,60 @@ def test_bad_px4_file(tmp_path, edit, message):
         load_px4_geometry(path)
     with pytest.raises(AirframeError, match=r"bad\.toml"):
         load_px4_geometry(path)
+
+
+def write(tmp_path, text, name="af.toml"):
+    path = tmp_path / name
+    path.write_text(text)
+    return path
+
+
+# ---------------------------------------------------------------- PX4 layouts in airframe files
+
+
+
+def test_px4_layout_needs_arm_length():
+    with pytest.raises(AirframeError, match=r"key 'arm_length': missing: a PX4 layout needs arm_length \[m\]"):
+        make_airframe(name="x", mass=1.0, inertia=[0.01, 0.01, 0.02], layout="px4:quad_x", rotor_default=DEFAULT)
+
+
+def test_px4_layout_rejects_torque_coefficient():
+    with pytest.raises(AirframeError, match=r"unknown key 'torque_coefficient' in \[rotor_default\] of a PX4 layout.*C_Q = Cm \* arm_length"):
+        make_airframe(name="x", mass=1.0, inertia=[0.01, 0.01, 0.02], layout="px4:quad_x", arm_length=0.2,
+                      rotor_default=dict(DEFAULT, torque_coefficient=1e-7))
+
+
+def test_px4_layout_needs_thrust_coefficient():
+    default = {k: v for k, v in DEFAULT.items() if k != "thrust_coefficient"}
+    with pytest.raises(AirframeError, match=r"key 'rotor_default\.thrust_coefficient': missing: a PX4 layout needs thrust_coefficient"):
+        make_airframe(name="x", mass=1.0, inertia=[0.01, 0.01, 0.02], layout="px4:quad_x", arm_length=0.2,
+                      rotor_default=default)
+
+
+def test_unknown_px4_layout_has_did_you_mean():
+    with pytest.raises(AirframeError, match=r"key 'layout': unknown PX4 layout 'px4:quad_xx'; did you mean 'px4:quad_x'\?"):
+        make_airframe(name="x", mass=1.0, inertia=[0.01, 0.01, 0.02], layout="px4:quad_xx", arm_length=0.2,
+                      rotor_default=DEFAULT)
+
+
+def test_missing_px4_file(tmp_path):
+    text = (AIRFRAMES / "px4_hex_x.toml").read_text().replace('"px4:hex_x"', '"nowhere.toml"')
+    with pytest.raises(AirframeError, match=r"af\.toml: key 'layout': PX4 geometry file 'nowhere\.toml' not found"):
+        load_airframe(write(tmp_path, text))
+
+
+def test_bad_px4_file_names_both_files(tmp_path):
+    px4_text = (REPO / "mheli_sym/data/px4/quad_x.toml").read_text().replace("Ct        = 1.0", "Ct        = -1.0")
+    write(tmp_path, px4_text, "my4.toml")
+    text = (AIRFRAMES / "px4_hex_x.toml").read_text().replace('"px4:hex_x"', '"my4.toml"')
+    with pytest.raises(AirframeError, match=r"af\.toml: key 'layout': in the PX4 geometry file: .*my4\.toml: "
+                                            r"key 'rotors\.Ct': rotor 1 of 4 \('front_right'\): must be > 0"):
+        load_airframe(write(tmp_path, text))
+
+
+@pytest.mark.parametrize("name, axis", [("tri_y", "yaw"), ("twin_engine", "pitch")])
+def test_px4_layouts_with_fewer_than_4_rotors_are_not_airframes(name, axis):
+    with pytest.raises(AirframeError, match=rf"key 'layout': the rotor layout cannot control every axis: .*-> {axis} "
+                                            r"cannot be controlled; it has [23] rotor\(s\).*still loads as a layout"):
+        make_airframe(name="x", mass=1.0, inertia=[0.01, 0.01, 0.02], layout=f"px4:{name}", arm_length=0.2,
+                      rotor_default=DEFAULT)
