@@ -24,7 +24,8 @@ Physical rotor keys (``thrust_coefficient`` K_T [N/(rad/s)^2], ``torque_coeffici
 [N m/(rad/s)^2], ``motor_time_constant`` tau_m [s], ``motor_gain`` [rad/s per unit command]) come from
 the rotor table or ``[rotor_default]``; each must be > 0. An optional ``[allocation] D_s`` (Nx4,
 eq. 9) must have entries ``k_ji e_ji`` with ``k_ji`` in (0, 1]; without it D_s is derived
-(:func:`mheli_sym.allocation.derive_allocation`).
+(:func:`mheli_sym.allocation.derive_allocation`: pseudo-inverse of the effectiveness per unit command,
+i.e. weighted by each rotor's full-command thrust K_T,i motor_gain_i^2, columns max-normalised).
 
 Controllability: an airframe must command thrust, roll, pitch and yaw independently (rank 4 of those
 rows of the effectiveness), which needs N >= 4. Layouts that cannot (all rotors spinning the same way
@@ -240,7 +241,7 @@ class Airframe:
         """(N, 4) allocation matrix D_s of eq. (9): U = D_s u."""
         if self.allocation_matrix is not None:
             return np.array(self.allocation_matrix, dtype=float)
-        return derive_allocation(self.effectiveness)
+        return derive_allocation(self.effectiveness, self.full_command_thrusts)
 
     @property
     def is_tilted(self) -> bool:
@@ -258,9 +259,14 @@ class Airframe:
         return not allocation_violations(self.contribution, self.allocation)
 
     @property
+    def full_command_thrusts(self) -> np.ndarray:
+        """(N,) thrust of each rotor at U = 1 in steady state [N]: K_T,i motor_gain_i^2."""
+        return self.thrust_coefficients * self.motor_gains**2
+
+    @property
     def max_thrust(self) -> float:
         """Total upward thrust at U = 1 on every motor [N]: sum of K_T,i motor_gain_i^2 (-a_z,i)."""
-        return float(np.sum(self.thrust_coefficients * self.motor_gains**2 * -self.axes[:, 2]))
+        return float(np.sum(self.full_command_thrusts * -self.axes[:, 2]))
 
     @property
     def thrust_to_weight(self) -> float:
@@ -488,7 +494,8 @@ def make_airframe(
     chk.check_controllable(eff, rotor_objs, where, form=form, layout=layout)
     d_s = None
     if allocation is not None:
-        d_s = chk.explicit_allocation(allocation, eff, rotor_objs, where.at("allocation"))
+        full = np.array([r.thrust_coefficient * r.motor_gain**2 for r in rotor_objs])
+        d_s = chk.explicit_allocation(allocation, eff * full, rotor_objs, where.at("allocation"))
     return Airframe(
         name=name, mass=mass, inertia=inertia_m, rotors=rotor_objs, gravity=gravity, drag=drag_v,
         allocation_matrix=d_s, declared_contribution=declared, source=source, description=description,

@@ -331,8 +331,10 @@ def check_controllable(eff: np.ndarray, rotors: Sequence[Any], where: Where, *, 
 def explicit_allocation(value: Any, eff: np.ndarray, rotors: Sequence[Any], where: Where) -> np.ndarray:
     """Validate an explicit D_s (N, 4) of eq. (9) against the layout's E; return it as an array.
 
-    Every entry must be ``k_ji e_ji`` with ``k_ji`` in (0, 1] (so 0 exactly where ``e_ji = 0``), and
-    the virtual inputs must act on 4 independent axes (effectiveness rows times D_s nonsingular).
+    ``eff`` is the (6, N) effectiveness per unit command (per-newton effectiveness times each rotor's
+    full-command thrust; its sign pattern is E). Every entry must be ``k_ji e_ji`` with ``k_ji`` in
+    (0, 1] (so 0 exactly where ``e_ji = 0``), and the virtual inputs must act on 4 independent axes
+    (axis rows of ``eff`` times D_s nonsingular).
     """
     if isinstance(value, Mapping):
         check_keys(value, ("D_s",), where, what="[allocation]", required=("D_s",))

@@ -9,7 +9,12 @@ Conventions (MODEL-CONVENTIONS.md):
 - ``contribution_matrix`` is the 4xN sign pattern E (rows thrust-up, roll, pitch, yaw) with entries in
   {-1, 0, 1}; the thrust row counts *upward* thrust (the model uses L_z = -sum e_1i T_i in NED).
 - ``derive_allocation`` gives D_s (Nx4, eq. 9): the pseudo-inverse of the thrust/roll/pitch/yaw rows of
-  the effectiveness, each column normalised so that its largest magnitude is 1.
+  the effectiveness per unit *command* (each rotor's column times its thrust at full command,
+  ``K_T,i motor_gain_i^2``; PX4 likewise scales by ``Ct``), each column normalised so that its largest
+  magnitude is 1. For identical rotors the weighting is a common factor and drops out; for unequal
+  rotors (e.g. the weaker lower rotors of a coaxial Y6) it makes ``uT`` change every rotor's thrust
+  in proportion, so that hover is ``u = (uT, 0, 0, 0)`` and the channels are decoupled in command
+  space at equal commands (linearisation dT_i/dU_i = 2 U K_T,i motor_gain_i^2).
 """
 
 from __future__ import annotations
@@ -54,9 +59,22 @@ def contribution_matrix(eff6: np.ndarray, rtol: float = 1e-9) -> np.ndarray:
     return e
 
 
-def derive_allocation(eff6: np.ndarray) -> np.ndarray:
-    """D_s (N, 4) of eq. (9) from the effectiveness: pinv of the 4 axis rows, columns max-normalised."""
+def derive_allocation(eff6: np.ndarray, thrust_scale: np.ndarray | None = None) -> np.ndarray:
+    """D_s (N, 4) of eq. (9) from the effectiveness: pinv of the 4 axis rows, columns max-normalised.
+
+    Parameters
+    ----------
+    eff6 : (6, N) effectiveness per newton of thrust.
+    thrust_scale : (N,) thrust of each rotor at full command [N] (``K_T,i motor_gain_i^2``); the
+        pseudo-inverse is taken of ``eff6 * thrust_scale`` (per unit command). None: all equal.
+
+    Returns
+    -------
+    (N, 4) D_s, columns uT, uphi, utheta, upsi, largest magnitude 1 in each column.
+    """
     m = axis_effectiveness(eff6)
+    if thrust_scale is not None:
+        m = m * np.asarray(thrust_scale, dtype=float)[None, :]
     ds = np.linalg.pinv(m)
     col = np.max(np.abs(ds), axis=0)
     col[col == 0] = 1.0

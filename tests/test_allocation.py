@@ -81,13 +81,31 @@ def test_axis_rows_and_contribution_of_a_plus_quad():
 @pytest.mark.parametrize("stem", ["quad_x", "quad_plus", "hex_x", "octa_x", "y6", "px4_hex_x"])
 def test_derived_allocation_of_the_examples(stem):
     af = load_airframe(AIRFRAMES / f"{stem}.toml")
-    m = axis_effectiveness(af.effectiveness)
-    d_s = derive_allocation(af.effectiveness)
+    full = af.thrust_coefficients * af.motor_gains**2           # thrust at U = 1 [N]
+    m = axis_effectiveness(af.effectiveness) * full              # per unit command
+    d_s = af.allocation
+    np.testing.assert_allclose(d_s, derive_allocation(af.effectiveness, full), atol=0)
     np.testing.assert_allclose(np.max(np.abs(d_s), axis=0), 1.0, rtol=1e-15)
     assert allocation_violations(af.contribution, d_s) == []                 # eq. (9) structure
     mix = m @ d_s
-    np.testing.assert_allclose(mix - np.diag(np.diag(mix)), 0.0, atol=1e-12)  # decoupled channels
+    np.testing.assert_allclose(mix - np.diag(np.diag(mix)), 0.0, atol=1e-12 * np.abs(mix).max())
     assert np.all(np.diag(mix) > 0)
+    # equal commands (the hover of these symmetric airframes) are pure uT
+    np.testing.assert_allclose(d_s[:, 0], 1.0, rtol=1e-12)
+
+
+def test_allocation_is_weighted_by_full_command_thrust():
+    """Y6: the lower rotors have 0.85 K_T. Per unit command the thrust column is uniform; the
+    unweighted pseudo-inverse (per newton) would ask the lower rotors for 0.85 of the command."""
+    af = load_airframe(AIRFRAMES / "y6.toml")
+    assert not np.allclose(af.thrust_coefficients, af.thrust_coefficients[0])
+    unweighted = derive_allocation(af.effectiveness)
+    np.testing.assert_allclose(unweighted[:, 0], [1, 0.85] * 3, rtol=1e-12)
+    np.testing.assert_allclose(af.allocation[:, 0], 1.0, rtol=1e-12)
+    # hover: equal rotor speeds balance every moment; with the weighted D_s that is u = (U_h, 0, 0, 0)
+    u_hover = math.sqrt(af.mass * af.gravity / af.thrust_coefficients.sum()) / af.motor_gains[0]
+    u = np.linalg.lstsq(af.allocation, np.full(6, u_hover), rcond=None)[0]
+    np.testing.assert_allclose(u, [u_hover, 0, 0, 0], atol=1e-12)
 
 
 def test_allocation_violations_reports_each_kind():
@@ -184,7 +202,9 @@ def test_random_airframes_build_and_allocate(kwargs):
     d_s = af.allocation
     assert d_s.shape == (n, 4)
     np.testing.assert_allclose(np.max(np.abs(d_s), axis=0), 1.0, rtol=1e-14)
-    mix = m @ d_s
+    gain = kwargs["rotor_default"]["motor_gain"]
+    full = np.array([r["thrust_coefficient"] * gain**2 for r in kwargs["rotors"]])
+    mix = (m * full) @ d_s                                 # per unit command
     scale = np.abs(mix).max()
     np.testing.assert_allclose((mix - np.diag(np.diag(mix))) / scale, 0.0, atol=1e-9)
     assert np.all(np.diag(mix) > 0)
@@ -203,7 +223,9 @@ def test_random_paper_structured_allocation_is_accepted(kwargs, k):
     virtual inputs stay independent, and rejected with the singularity message otherwise."""
     af = make_airframe(**kwargs)
     d_s = k * af.contribution.T
-    mix = axis_effectiveness(af.effectiveness) @ d_s
+    gain = kwargs["rotor_default"]["motor_gain"]
+    full = np.array([r["thrust_coefficient"] * gain**2 for r in kwargs["rotors"]])
+    mix = (axis_effectiveness(af.effectiveness) * full) @ d_s
     s = np.linalg.svd(mix / np.abs(mix).max(), compute_uv=False)
     if s[-1] > 1e-9:
         af2 = make_airframe(**kwargs, allocation=d_s)
