@@ -1,0 +1,438 @@
+"""Numerical core of the Gahinet-Apkarian H-infinity LMI synthesis (private helpers of ``hinf_lmi``).
+
+Equation numbers refer to [1] P. Gahinet and P. Apkarian, "A linear matrix inequality approach to
+H-infinity control", Int. J. Robust Nonlinear Control 4(4), 421-448, 1994: the solvability LMIs are
+Theorem 4.3 (eqs. 4.6-4.8 there: the two projected bounded-real inequalities in R and S and the
+coupling ``[R I; I S] >= 0``), the order of the controller is ``rank(I - RS)`` (Theorem 4.3 (ii)), and
+the controller solves the closed-loop bounded-real inequality (the "third LMI", eq. 4.1 with the
+closed-loop Lyapunov matrix built from R and S, Lemma 4.2).
+
+All functions here work on a plant with ``D22 = 0`` already scaled by :func:`scale_plant`.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+import cvxpy as cp
+import numpy as np
+import scipy.linalg as sla
+
+from .plant import GeneralizedPlant
+
+_SOLUTION_OK = ("optimal", "optimal_inaccurate")
+
+
+# --------------------------------------------------------------------------- scaling
+@dataclass(frozen=True)
+class Scaling:
+    """Similarity ``x = T xs`` (diagonal T) and signal scalings ``u = Du us``, ``ys = Dy y``."""
+
+    T: np.ndarray
+    Du: np.ndarray
+    Dy: np.ndarray
+
+
+def _balance_states(P: GeneralizedPlant, iterations: int = 30) -> np.ndarray:
+    """Diagonal state scaling (powers of 2) balancing rows and columns of ``[A B; C 0]`` (as TB01ID)."""
+    n = P.nx
+    B = np.hstack([P.B1, P.B2])
+    C = np.vstack([P.C1, P.C2])
+    d = np.ones(n)
+    A = P.A.copy()
+    for _ in range(iterations):
+        changed = False
+        for i in range(n):
+            col = np.linalg.norm(np.r_[np.delete(A[:, i], i), C[:, i]], 1)
+            row = np.linalg.norm(np.r_[np.delete(A[i, :], i), B[i, :]], 1)
+            if col == 0.0 or row == 0.0:
+                continue
+            f = 2.0 ** np.round(0.5 * np.log2(row / col))
+            if f != 1.0 and (col * f + row / f) < 0.95 * (col + row):
+                # x_i -> f x_i: row i divided by f, column i multiplied by f
+                A[i, :] /= f
+                A[:, i] *= f
+                B[i, :] /= f
+                C[:, i] *= f
+                d[i] *= f
+                changed = True
+        if not changed:
+            break
+    return d
+
+
+def scale_plant(P: GeneralizedPlant, *, balance: bool = True) -> tuple[GeneralizedPlant, Scaling]:
+    """Balance the states and normalise the control inputs and measurements.
+
+    The transfer function ``w -> z`` of any closed loop is unchanged, so gamma is unchanged; a
+    controller ``Ks`` of the scaled plant maps back as ``K = Du Ks Dy``.
+    """
+    d = _balance_states(P) if balance else np.ones(P.nx)
+    T, Ti = np.diag(d), np.diag(1.0 / d)
+    B2n = np.linalg.norm(np.vstack([Ti @ P.B2, P.D12]), axis=0)
+    C2n = np.linalg.norm(np.hstack([P.C2 @ T, P.D21]), axis=1)
+    Du = np.diag(np.where(B2n > 0, 1.0 / np.where(B2n > 0, B2n, 1.0), 1.0))
+    Dy = np.diag(np.where(C2n > 0, 1.0 / np.where(C2n > 0, C2n, 1.0), 1.0))
+    Ps = GeneralizedPlant(
+        A=Ti @ P.A @ T, B1=Ti @ P.B1, B2=Ti @ P.B2 @ Du, C1=P.C1 @ T, C2=Dy @ P.C2 @ T,
+        D11=P.D11, D12=P.D12 @ Du, D21=Dy @ P.D21, D22=Dy @ P.D22 @ Du,
+        state_names=P.state_names, w_names=P.w_names, u_names=P.u_names, z_names=P.z_names,
+        y_names=P.y_names,
+    )  # fmt: skip
+    return Ps, Scaling(T=T, Du=Du, Dy=Dy)
+
+
+def transform_states(P: GeneralizedPlant, T: np.ndarray) -> GeneralizedPlant:
+    """The plant in coordinates ``x = T xt`` (``A -> T^-1 A T``, ``B -> T^-1 B``, ``C -> C T``)."""
+    Ti = np.linalg.inv(T)
+    return GeneralizedPlant(
+        A=Ti @ P.A @ T, B1=Ti @ P.B1, B2=Ti @ P.B2, C1=P.C1 @ T, C2=P.C2 @ T, D11=P.D11,
+        D12=P.D12, D21=P.D21, D22=P.D22, state_names=P.state_names, w_names=P.w_names,
+        u_names=P.u_names, z_names=P.z_names, y_names=P.y_names,
+    )  # fmt: skip
+
+
+def lmi_balancing(R: np.ndarray, S: np.ndarray) -> np.ndarray:
+    """T with ``T^-1 R T^-T = T' S T = Sigma`` (diagonal, ``Sigma^2 = eig(RS)``): balances R and S.
+
+    In the new coordinates both LMI variables have the same eigenvalues ``sqrt(eig(RS)) >= 1``, so a
+    re-solve no longer mixes very small and very large entries (slow weight poles, stiff plants).
+    """
+    R = 0.5 * (R + R.T)
+    S = 0.5 * (S + S.T)
+    lam, V = np.linalg.eigh(R)
+    lam = np.maximum(lam, 1e-12 * max(lam.max(), 1e-300))
+    L = V * np.sqrt(lam)
+    M = L.T @ S @ L
+    mu, U = np.linalg.eigh(0.5 * (M + M.T))
+    mu = np.maximum(mu, 1e-12 * max(mu.max(), 1e-300))
+    return L @ U @ np.diag(mu**-0.25)
+
+
+# --------------------------------------------------------------------------- PBH tests
+def pbh_defects(P: GeneralizedPlant, tol: float = 1e-9) -> list[str]:
+    """Names of the violated necessary conditions: (A, B2) stabilisable, (C2, A) detectable (PBH).
+
+    Returns
+    -------
+    list of str
+        Human-readable findings, empty when both hold.
+    """
+    out = []
+    eig = np.linalg.eigvals(P.A)
+    scale = max(1.0, np.linalg.norm(P.A, 2))
+    for lam in eig:
+        if lam.real < -tol * scale:
+            continue
+        M = np.hstack([P.A - lam * np.eye(P.nx), P.B2])
+        sv = np.linalg.svd(M, compute_uv=False)
+        if sv[P.nx - 1] < 1e-7 * scale:
+            out.append(f"(A, B2) is not stabilisable: the mode at s = {lam:.4g} is uncontrollable (PBH)")
+        M = np.vstack([P.A - lam * np.eye(P.nx), P.C2])
+        sv = np.linalg.svd(M, compute_uv=False)
+        if sv[P.nx - 1] < 1e-7 * scale:
+            out.append(f"(C2, A) is not detectable: the mode at s = {lam:.4g} is unobservable (PBH)")
+    return out
+
+
+# --------------------------------------------------------------------------- solver calls
+@dataclass
+class SolveLog:
+    """Mutable record of every SDP solved (turned into a dict in the result's diagnostics)."""
+
+    entries: list[dict[str, Any]] = field(default_factory=list)
+
+    def add(self, **kw: Any) -> None:
+        self.entries.append(kw)
+
+
+def solve(problem: cp.Problem, stage: str, solver: str, log: SolveLog, time_limit: float | None,
+          verbose: bool) -> str:
+    """Solve one SDP, never raising: returns the cvxpy status (``"solver_error"`` on exceptions)."""
+    opts: dict[str, Any] = {}
+    if solver == "CLARABEL":
+        opts["accept_unknown"] = True
+        if time_limit is not None:
+            opts["time_limit"] = float(max(time_limit, 0.1))
+    elif solver == "SCS":
+        opts.update(eps_abs=1e-9, eps_rel=1e-9, max_iters=50000)
+        if time_limit is not None:
+            opts["time_limit_secs"] = float(max(time_limit, 0.1))
+    t0 = time.perf_counter()
+    try:
+        problem.solve(solver=solver, verbose=False, **opts)
+        status = str(problem.status)
+    except (cp.error.SolverError, ValueError, ArithmeticError, np.linalg.LinAlgError) as exc:
+        status = "solver_error"
+        log.add(stage=stage, solver=solver, status=status, error=str(exc)[:200],
+                time=time.perf_counter() - t0)
+        return status
+    stats = problem.solver_stats
+    log.add(stage=stage, solver=solver, status=status, iterations=getattr(stats, "num_iters", None),
+            time=time.perf_counter() - t0, objective=None if problem.value is None else float(problem.value))
+    if verbose:
+        print(f"[hinfsyn_lmi] {stage:<12s} {solver:<8s} {status:<20s} obj={problem.value}")
+    return status
+
+
+def _sym(M: cp.Expression) -> cp.Expression:
+    return 0.5 * (M + M.T)
+
+
+# --------------------------------------------------------------------------- GA LMIs
+@dataclass(frozen=True)
+class Projections:
+    """Null-space bases ``N_R`` of ``[B2' D12']`` and ``N_S`` of ``[C2 D21]`` (orthonormal columns)."""
+
+    NR: np.ndarray
+    NS: np.ndarray
+
+
+def projections(P: GeneralizedPlant) -> Projections:
+    """Orthonormal null-space bases of ``[B2' D12']`` and ``[C2 D21]`` (rank-revealing SVD)."""
+    M1 = np.hstack([P.B2.T, P.D12.T])
+    M2 = np.hstack([P.C2, P.D21])
+    return Projections(NR=sla.null_space(M1, rcond=1e-10), NS=sla.null_space(M2, rcond=1e-10))
+
+
+def ga_constraints(P: GeneralizedPlant, pr: Projections, R: cp.Variable, S: cp.Variable,
+                   gamma: Any, margin: Any = 0.0) -> list[cp.Constraint]:
+    """The constraints of Theorem 4.3 of [1] (eqs. 4.6-4.8) for a plant with D22 = 0.
+
+    With ``margin > 0`` each inequality holds with that margin (``<= -margin I``, ``>= margin I``).
+    """
+    n, nw, nz = P.nx, P.nw, P.nz
+    A, B1, C1, D11 = P.A, P.B1, P.C1, P.D11
+    cons: list[cp.Constraint] = []
+    # eq. (4.6): [N_R 0; 0 I]' [A R + R A', R C1', B1; C1 R, -g I, D11; B1', D11', -g I] [N_R 0; 0 I] < 0
+    M1 = cp.bmat([
+        [A @ R + R @ A.T, R @ C1.T, B1],
+        [C1 @ R, -gamma * np.eye(nz), D11],
+        [B1.T, D11.T, -gamma * np.eye(nw)],
+    ])  # fmt: skip
+    W1 = sla.block_diag(pr.NR, np.eye(nw))
+    cons.append(_sym(W1.T @ M1 @ W1) << -margin * np.eye(W1.shape[1]))
+    # eq. (4.7): [N_S 0; 0 I]' [A'S + S A, S B1, C1'; B1' S, -g I, D11'; C1, D11, -g I] [N_S 0; 0 I] < 0
+    M2 = cp.bmat([
+        [A.T @ S + S @ A, S @ B1, C1.T],
+        [B1.T @ S, -gamma * np.eye(nw), D11.T],
+        [C1, D11, -gamma * np.eye(nz)],
+    ])  # fmt: skip
+    W2 = sla.block_diag(pr.NS, np.eye(nz))
+    cons.append(_sym(W2.T @ M2 @ W2) << -margin * np.eye(W2.shape[1]))
+    # eq. (4.8): [R I; I S] >= 0
+    cons.append(_sym(cp.bmat([[R, np.eye(n)], [np.eye(n), S]])) >> margin * np.eye(2 * n))
+    return cons
+
+
+@dataclass(frozen=True)
+class RSSolution:
+    R: np.ndarray
+    S: np.ndarray
+    gamma: float
+    status: str
+    t: float = 1.0
+
+
+def minimise_gamma(P: GeneralizedPlant, pr: Projections, bound: float, solver: str, log: SolveLog,
+                   time_limit: float | None, verbose: bool) -> RSSolution | str:
+    """Minimise gamma over (R, S) with ``R, S <= bound I``; returns the solution or the bad status."""
+    n = P.nx
+    R = cp.Variable((n, n), symmetric=True)
+    S = cp.Variable((n, n), symmetric=True)
+    g = cp.Variable()
+    cons = ga_constraints(P, pr, R, S, g)
+    cons += [R << bound * np.eye(n), S << bound * np.eye(n)]
+    prob = cp.Problem(cp.Minimize(g), cons)
+    status = solve(prob, "gamma_min", solver, log, time_limit, verbose)
+    if status not in _SOLUTION_OK or g.value is None:
+        return status
+    return RSSolution(R=np.asarray(R.value), S=np.asarray(S.value), gamma=float(g.value), status=status)
+
+
+def condition_rs(P: GeneralizedPlant, pr: Projections, gamma: float, bound: float, solver: str,
+                 log: SolveLog, time_limit: float | None, verbose: bool,
+                 growth: float = 2.0) -> RSSolution | str:
+    """The conditioning re-solve at a fixed (backed-off) gamma, in two SDPs.
+
+    1. Minimise nu with ``R, S <= nu I`` subject to eqs. (4.6)-(4.8): the smallest LMI solution
+       (the gamma optimum sits where R or S grow without bound in singular problems).
+    2. With ``R, S <= growth * nu I``, maximise the common margin t: eqs. (4.6), (4.7) with
+       ``<= -t I`` and ``[R I; I S] >= t I``. The solution is then interior (the third LMI is
+       strictly feasible) and of moderate size (a well-conditioned reconstruction).
+    """
+    n = P.nx
+    t0 = time.perf_counter()
+    R = cp.Variable((n, n), symmetric=True)
+    S = cp.Variable((n, n), symmetric=True)
+    nu = cp.Variable()
+    cons = ga_constraints(P, pr, R, S, gamma)
+    cons += [R << nu * np.eye(n), S << nu * np.eye(n), nu <= bound]
+    status = solve(cp.Problem(cp.Minimize(nu), cons), "size", solver, log, time_limit, verbose)
+    if status not in _SOLUTION_OK or nu.value is None:
+        return status
+    nu_min = max(float(nu.value), 1e-12)
+    if time_limit is not None:
+        time_limit -= time.perf_counter() - t0
+    R = cp.Variable((n, n), symmetric=True)
+    S = cp.Variable((n, n), symmetric=True)
+    t = cp.Variable()
+    cap = growth * nu_min
+    cons = ga_constraints(P, pr, R, S, gamma, margin=t)
+    cons += [R << cap * np.eye(n), S << cap * np.eye(n), t <= cap]
+    status = solve(cp.Problem(cp.Maximize(t), cons), "condition", solver, log, time_limit, verbose)
+    if status not in _SOLUTION_OK or t.value is None:
+        return status
+    if float(t.value) <= 0:
+        return f"{status} (no margin: t = {float(t.value):.3g})"
+    return RSSolution(R=np.asarray(R.value), S=np.asarray(S.value), gamma=gamma, status=status,
+                      t=float(t.value))
+
+
+# --------------------------------------------------------------------------- reconstruction
+def closed_loop_lyapunov(R: np.ndarray, S: np.ndarray, rank_tol: float = 1e-8) -> np.ndarray:
+    """``X = [S N; N' I]`` with ``N N' = S - R^-1``, so that ``(X^-1)_11 = R`` (Lemma 4.2 of [1]).
+
+    The controller order k is the numerical rank of ``S - R^-1`` (equivalently of ``I - RS``):
+    eigenvalues below ``rank_tol * max`` are dropped, giving a reduced-order controller.
+    """
+    R = 0.5 * (R + R.T)
+    S = 0.5 * (S + S.T)
+    Rinv = np.linalg.solve(R, np.eye(R.shape[0]))
+    E = S - 0.5 * (Rinv + Rinv.T)
+    lam, V = np.linalg.eigh(0.5 * (E + E.T))
+    keep = lam > rank_tol * max(lam.max(initial=0.0), 1e-300)
+    N = V[:, keep] * np.sqrt(lam[keep])
+    k = N.shape[1]
+    return np.block([[S, N], [N.T, np.eye(k)]])
+
+
+def controller_lmi(P: GeneralizedPlant, X: np.ndarray, gamma: float, solver: str, log: SolveLog,
+                   time_limit: float | None, verbose: bool) -> tuple[np.ndarray | None, str, float]:
+    """Solve the closed-loop bounded-real LMI for ``Theta = [Ak Bk; Ck Dk]`` at fixed X and gamma.
+
+    Stage 1 minimises the largest eigenvalue s of the LMI (with a generous bound on ||Theta||);
+    stage 2 minimises ||Theta||_F keeping half that margin (small gains, well-conditioned K).
+
+    Returns
+    -------
+    Theta : ((k + nu), (k + ny)) ndarray or None
+    status : str
+    margin : float
+        The achieved largest eigenvalue (negative when strictly feasible).
+    """
+    n, nu, ny, nw, nz = P.nx, P.nu, P.ny, P.nw, P.nz
+    k = X.shape[0] - n
+    A0 = sla.block_diag(P.A, np.zeros((k, k)))
+    B0 = np.vstack([P.B1, np.zeros((k, nw))])
+    C0 = np.hstack([P.C1, np.zeros((nz, k))])
+    Bc = np.block([[np.zeros((n, k)), P.B2], [np.eye(k), np.zeros((k, nu))]])
+    Cc = np.block([[np.zeros((k, n)), np.eye(k)], [P.C2, np.zeros((ny, k))]])
+    D12c = np.hstack([np.zeros((nz, k)), P.D12])
+    D21c = np.vstack([np.zeros((k, nw)), P.D21])
+    # congruence diag(I / sqrt(c), I, I) with c = ||X||: the state block becomes O(1)
+    c = np.linalg.norm(X, 2)
+    sc = np.sqrt(c)
+    Theta = cp.Variable((k + nu, k + ny))
+    Acl = A0 + Bc @ Theta @ Cc
+    Bcl = B0 + Bc @ Theta @ D21c
+    Ccl = C0 + D12c @ Theta @ Cc
+    Dcl = P.D11 + D12c @ Theta @ D21c
+    # congruence diag(I/sc, I, I): [A'X+XA, XB, C'] -> [(A'X+XA)/c, XB/sc, C'/sc]
+    L = cp.bmat([
+        [(Acl.T @ X + X @ Acl) / c, X @ Bcl / sc, Ccl.T / sc],
+        [Bcl.T @ X / sc, -gamma * np.eye(nw), Dcl.T],
+        [Ccl / sc, Dcl, -gamma * np.eye(nz)],
+    ])  # fmt: skip
+    size = L.shape[0]
+    s = cp.Variable()
+    theta_max = 1e6
+    prob = cp.Problem(cp.Minimize(s), [_sym(L) << s * np.eye(size), cp.norm(Theta, "fro") <= theta_max,
+                                       s >= -gamma])
+    status = solve(prob, "controller", solver, log, time_limit, verbose)
+    if status not in _SOLUTION_OK or s.value is None:
+        return None, status, np.inf
+    s1 = float(s.value)
+    theta1 = np.asarray(Theta.value)
+    if s1 >= 0:
+        return theta1, status, s1
+    tau = cp.Variable()
+    prob2 = cp.Problem(cp.Minimize(tau), [_sym(L) << 0.5 * s1 * np.eye(size),
+                                          cp.norm(Theta, "fro") <= tau])
+    status2 = solve(prob2, "controller_min", solver, log, time_limit, verbose)
+    if status2 in _SOLUTION_OK and Theta.value is not None:
+        return np.asarray(Theta.value), status2, 0.5 * s1
+    return theta1, status, s1
+
+
+def controller_lmi_cv(P: GeneralizedPlant, R: np.ndarray, S: np.ndarray, gamma: float, solver: str,
+                      log: SolveLog, time_limit: float | None,
+                      verbose: bool) -> tuple[np.ndarray | None, str, float]:
+    """Full-order controller from fixed (R, S) by the linearising change of variables.
+
+    With ``X = S``, ``Y = R`` (so ``(Xcl)_11 = S``, ``(Xcl^-1)_11 = R``) the closed-loop bounded-real
+    inequality is affine in ``(Ah, Bh, Ch, Dh)`` ([3] C. Scherer, P. Gahinet, M. Chilali,
+    "Multiobjective output-feedback control via LMI optimization", IEEE TAC 42(7), 1997, Sec. IV,
+    eq. (31) and the H-infinity LMI of Sec. IV-B). This avoids forming the ill-conditioned closed-loop
+    Lyapunov matrix; the controller follows by back-substitution with ``U = I - S R``, ``V = I``.
+
+    Returns
+    -------
+    Theta : ((n + nu), (n + ny)) ndarray or None
+        ``[Ak Bk; Ck Dk]`` of the scaled plant.
+    status : str
+    margin : float
+        Largest eigenvalue of the (row-normalised) LMI; negative when strictly feasible.
+    """
+    n, nu, ny, nw, nz = P.nx, P.nu, P.ny, P.nw, P.nz
+    A, B1, B2, C1, C2, D11, D12, D21 = P.A, P.B1, P.B2, P.C1, P.C2, P.D11, P.D12, P.D21
+    X, Y = 0.5 * (S + S.T), 0.5 * (R + R.T)
+    U = np.eye(n) - X @ Y
+    if np.linalg.cond(U) > 1e12:
+        return None, "I - SR singular (needs reduced order)", np.inf
+    Ah = cp.Variable((n, n))
+    Bh = cp.Variable((n, ny))
+    Ch = cp.Variable((nu, n))
+    Dh = cp.Variable((nu, ny))
+    # diagonal congruence: rows of the Y block by 1/sqrt(||Y||), of the X block by 1/sqrt(||X||)
+    a, b = 1.0 / np.sqrt(np.linalg.norm(Y, 2)), 1.0 / np.sqrt(np.linalg.norm(X, 2))
+    L11 = a * a * (A @ Y + Y @ A.T + B2 @ Ch + (B2 @ Ch).T)
+    L21 = a * b * (Ah + (A + B2 @ Dh @ C2).T)
+    L22 = b * b * (A.T @ X + X @ A + Bh @ C2 + (Bh @ C2).T)
+    L31 = a * (B1 + B2 @ Dh @ D21).T
+    L32 = b * (X @ B1 + Bh @ D21).T
+    L41 = a * (C1 @ Y + D12 @ Ch)
+    L42 = b * (C1 + D12 @ Dh @ C2)
+    L43 = D11 + D12 @ Dh @ D21
+    L = cp.bmat([
+        [L11, L21.T, L31.T, L41.T],
+        [L21, L22, L32.T, L42.T],
+        [L31, L32, -gamma * np.eye(nw), L43.T],
+        [L41, L42, L43, -gamma * np.eye(nz)],
+    ])  # fmt: skip
+    size = L.shape[0]
+    s = cp.Variable()
+    vars_norm = cp.norm(cp.hstack([cp.vec(a * b * Ah, order="F"), cp.vec(b * Bh, order="F"), cp.vec(a * Ch, order="F"), cp.vec(Dh, order="F")]), 2)
+    prob = cp.Problem(cp.Minimize(s), [_sym(L) << s * np.eye(size), vars_norm <= 1e6, s >= -gamma])
+    status = solve(prob, "controller", solver, log, time_limit, verbose)
+    if status not in _SOLUTION_OK or s.value is None:
+        return None, status, np.inf
+    s1 = float(s.value)
+    vals = [np.asarray(v.value) for v in (Ah, Bh, Ch, Dh)]
+    if s1 < 0:
+        tau = cp.Variable()
+        prob2 = cp.Problem(cp.Minimize(tau), [_sym(L) << 0.5 * s1 * np.eye(size), vars_norm <= tau])
+        status2 = solve(prob2, "controller_min", solver, log, time_limit, verbose)
+        if status2 in _SOLUTION_OK and Ah.value is not None:
+            vals = [np.asarray(v.value) for v in (Ah, Bh, Ch, Dh)]
+            s1, status = 0.5 * s1, status2
+    Ahv, Bhv, Chv, Dhv = vals
+    # back-substitution (SGC97 eq. (32)) with V = I: Ch = Ck + Dk C2 Y, Bh = U Bk + X B2 Dk,
+    # Ah = U Ak + X B2 Ck + U Bk C2 Y + X (A + B2 Dk C2) Y
+    Dk = Dhv
+    Ck = Chv - Dk @ C2 @ Y
+    Bk = np.linalg.solve(U, Bhv - X @ B2 @ Dk)
+    Ak = np.linalg.solve(U, Ahv - X @ B2 @ Ck - U @ Bk @ C2 @ Y - X @ (A + B2 @ Dk @ C2) @ Y)
+    return np.block([[Ak, Bk], [Ck, Dk]]), status, s1
