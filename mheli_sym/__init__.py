@@ -23,6 +23,7 @@ _EXPORTS: dict[str, str] = {
     "load_airframe": "airframe",
     "make_airframe": "airframe",
     "reference_airframe_path": "airframe",
+    "save_airframe": "airframe_io",
     "Spin": "frames",
     "MheliError": "errors",
     "AirframeError": "errors",
