@@ -27,6 +27,7 @@ from .allocation import (
 from .errors import AirframeError
 from .frames import UP, Spin
 
+_HUGE = 1e100
 _IDENTIFIER = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
 
 
@@ -99,12 +100,16 @@ def check_keys(
 
 
 def number(value: Any, where: Where, *, what: str = "a number") -> float:
-    """A finite float; bools, strings and other types are errors."""
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+    """A finite float (magnitude below 1e100); bools, strings and other types are errors."""
+    if isinstance(value, np.ndarray) and value.ndim == 0:
+        value = value.item()
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.integer, np.floating)):
         raise where.error(f"must be {what}, got {type(value).__name__} {value!r}")
     out = float(value)
     if not math.isfinite(out):
         raise where.error(f"must be finite, got {out}")
+    if abs(out) >= _HUGE:
+        raise where.error(f"must be a physical value (magnitude below 1e100), got {out:g}")
     return out
 
 
@@ -125,7 +130,9 @@ def nonnegative(value: Any, where: Where, *, unit: str) -> float:
 
 
 def _is_sequence(value: Any) -> bool:
-    return isinstance(value, (Sequence, np.ndarray)) and not isinstance(value, (str, bytes))
+    if isinstance(value, np.ndarray):
+        return value.ndim > 0
+    return isinstance(value, Sequence) and not isinstance(value, (str, bytes))
 
 
 def vector(value: Any, length: int | None, where: Where, *, what: str) -> np.ndarray:
@@ -223,7 +230,7 @@ def inertia_matrix(value: Any, where: Where) -> np.ndarray:
 
 def drag_vector(value: Any, where: Where) -> np.ndarray:
     """K_D (3,) [N/(m/s)^2] of eq. (6) from one number or 3 numbers, each >= 0."""
-    if isinstance(value, (Sequence, np.ndarray)) and not isinstance(value, str):
+    if _is_sequence(value):
         out = vector(value, 3, where, what="K_D per body axis: 3 numbers [N/(m/s)^2] or one number")
     else:
         out = np.full(3, number(value, where, what="K_D: one number or 3 numbers [N/(m/s)^2]"))
@@ -268,7 +275,7 @@ def paper_rotor_tables(e_value: Any, arm: Any, names: Any, where: Where) -> tupl
             raise where.at("E").error(
                 f"yaw row entry e_4{i + 1} (rotor {i + 1}) is 0; every rotor spins one way: +1 (CCW, "
                 "nose-right yaw) or -1 (CW)")
-    if isinstance(arm, (Sequence, np.ndarray)) and not isinstance(arm, str):
+    if _is_sequence(arm):
         d = vector(arm, n, where.at("arm"), what=f"d_i [m]: one number or {n} numbers (one per column of E)")
         bad = np.flatnonzero(d <= 0)
         if bad.size:

@@ -8,6 +8,8 @@ import math
 import numpy as np
 import pytest
 from conftest import AIRFRAMES, REPO
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from mheli_sym.airframe import (
     Airframe,
@@ -395,6 +397,8 @@ def test_bad_drag():
         ("mass", "1.5", r"key 'mass': must be a positive number \[kg\], got str '1\.5'"),
         ("mass", True, r"key 'mass': must be a positive number \[kg\], got bool True"),
         ("mass", float("nan"), r"key 'mass': must be finite, got nan"),
+        ("mass", 1e300, r"key 'mass': must be a physical value \(magnitude below 1e100\), got 1e\+300"),
+        ("mass", np.array(1.5), None),
         ("gravity", 0.0, r"key 'gravity': must be > 0 \[m/s\^2\]"),
         ("name", "my quad", r"key 'name': name must be an identifier"),
         ("name", 3, r"key 'name': name must be an identifier"),
@@ -402,6 +406,9 @@ def test_bad_drag():
     ],
 )
 def test_bad_top_level_values(key, value, message):
+    if message is None:                  # accepted (a 0-d array is a number)
+        make_airframe(**geometry(**{key: value}))
+        return
     with pytest.raises(AirframeError, match=message):
         make_airframe(**geometry(**{key: value}))
 
@@ -575,3 +582,33 @@ def test_numpy_inputs_are_accepted():
     assert af.mass == 1.5 and isinstance(af.mass, float)
     with pytest.raises(AirframeError, match=r"key 'rotors\.position'.*1-D"):
         make_airframe(**geometry(rotors=[dict(X_ROTORS[0], position=np.zeros((3, 1)))] + X_ROTORS[1:]))
+
+
+# ---------------------------------------------------------------- robustness: only AirframeError escapes
+
+JUNK = [None, "x", "", True, 0, -1, 1e300, float("nan"), float("-inf"), [], [1], ["a", "b", "c"], [[1, 2, 3]] * 3,
+        {}, {"a": 1}, [None] * 3, [[1, 2], [3]], np.zeros((2, 2)), np.array(3.0), (1, 2, 3), object()]
+PATHS = [("name",), ("mass",), ("inertia",), ("drag",), ("gravity",), ("description",), ("allocation",),
+         ("rotor_default",), ("rotors",), ("contribution",)]
+PATHS += [("rotors", i, k) for i in range(4) for k in ("name", "position", "direction", "axis", "motor_gain")]
+PATHS += [("contribution", k) for k in ("E", "arm", "names")] + [("allocation", "D_s")]
+PATHS += [("rotor_default", k) for k in ("thrust_coefficient", "torque_coefficient", "motor_time_constant")]
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.booleans(), st.lists(st.tuples(st.sampled_from(PATHS), st.integers(0, len(JUNK) - 1)), min_size=1, max_size=3))
+def test_bad_values_only_raise_airframe_error(paper_form, edits):
+    kw = paper() if paper_form else geometry()
+    kw["allocation"] = {"D_s": (np.array(E_X, dtype=float).T * 0.9).tolist()}
+    for path, junk in edits:
+        target = kw
+        try:
+            for key in path[:-1]:
+                target = target[key]
+            target[path[-1]] = copy.copy(JUNK[junk])
+        except (TypeError, KeyError, IndexError):
+            continue            # the path no longer exists after an earlier edit
+    try:
+        make_airframe(**kw)
+    except AirframeError as exc:
+        assert str(exc)
