@@ -60,6 +60,9 @@ class OperatingPoint:
     residual_rotational : float
         Norm of ``(Omega_dot, w_dot)``, the rotational subsystem (p, q, r, w).
     status : ``"converged"`` (a trim that fails raises :class:`~mheli_sym.errors.TrimError`).
+        Every command is in (0, 1]; a rotor the allocation does not use (zero row of D_s, e.g. a forward
+        pusher) sits at U = 0, w = 0 and is listed in ``info["idle_rotors"]`` (it has no linear
+        authority there: dT/dw = 2 K_T w = 0).
     message : str, what the point is (e.g. that the body keeps rotating).
     info : dict
         ``state_names``, ``input_names``, ``x_dot`` (full f), ``iterations``, ``solver``, ``u_residual``,
@@ -210,13 +213,16 @@ def _check_thrust_available(model) -> None:
 
 
 def _check_commands(model, U: np.ndarray, what: str) -> None:
+    """Commands in [0, 1]; 0 only for rotors the allocation does not use (a zero row of D_s, e.g. a pusher)."""
     names = model.input_names
     hi = int(np.argmax(U))
-    lo = int(np.argmin(U))
     if U[hi] > 1.0 + 1e-12:
         raise TrimError(f"{what} needs {names[hi]} = {U[hi]:.4g} > 1 (rotor {model.airframe.rotor_names[hi]!r} "
                         "saturates); commands must lie in [0, 1]")
-    if U[lo] <= 0.0:
+    idle = np.all(model.allocation == 0.0, axis=1)
+    bad = np.flatnonzero((U < 0.0) | ((U <= 0.0) & ~idle))
+    if bad.size:
+        lo = int(bad[np.argmin(U[bad])])
         raise TrimError(f"{what} needs {names[lo]} = {U[lo]:.4g} <= 0 (rotor "
                         f"{model.airframe.rotor_names[lo]!r} would stop or reverse); rotor speeds must be "
                         "positive")
@@ -235,6 +241,7 @@ def _finish(model, kind: str, x: np.ndarray, U: np.ndarray, d: np.ndarray, messa
         "state_names": list(model.state_names), "input_names": list(model.input_names),
         "x_dot": f, "residual_translational": float(np.linalg.norm(f[3:6])),
         "u_residual": float(np.linalg.norm(model.allocation @ u - U)), "solver": "newton (CasADi AD)",
+        "idle_rotors": [model.input_names[i] for i in np.flatnonzero(np.all(model.allocation == 0.0, axis=1))],
         **info,
     }
     return OperatingPoint(kind=kind, x=x, U=U, u=u, d=d, residual=residual, residual_rotational=residual_rot,

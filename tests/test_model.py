@@ -236,3 +236,78 @@ def test_random_airframes_model_and_jacobian(case):
     assert max_rel_err(a, a_fd) <= 1e-6
     assert max_rel_err(b, b_fd) <= 1e-6
     assert max_rel_err(bd, bd_fd) <= 1e-6
+
+
+# ------------------------------------------------------------------------------------------------
+# airframe files (examples/airframes, PX4 layouts): the model of every file against the numpy model
+EXAMPLE_FILES = sorted((__import__("pathlib").Path(__file__).resolve().parents[1] / "examples" / "airframes")
+                       .glob("*.toml"))
+
+
+@pytest.mark.parametrize("path", EXAMPLE_FILES, ids=lambda p: p.stem)
+def test_example_airframes_model_hover_jacobian(path):
+    from mheli_sym.airframe import load_airframe
+
+    af = load_airframe(path)
+    m = UniversalModel(af)
+    op = m.trim_hover()
+    assert op.residual <= 1e-9
+    assert np.max(np.abs(numpy_dynamics(af, op.x, op.U, op.d))) <= 1e-9
+    assert float(np.sum(af.thrust_coefficients * (-af.axes[:, 2]) * op.x[12:] ** 2)) == pytest.approx(
+        af.mass * af.gravity, rel=1e-10)
+    x, U, d = random_state(af.n_rotors, RNG)
+    np.testing.assert_allclose(m.f(x, U, d), numpy_dynamics(af, x, U, d), rtol=1e-12, atol=1e-9)
+    for a, b in zip(m.jacobians(x, U, d), numpy_jacobian_fd(af, x, U, d), strict=True):
+        assert max_rel_err(a, b) <= 1e-6
+
+
+def test_paper_form_and_geometry_form_give_the_same_model():
+    from mheli_sym.airframe import load_airframe
+
+    root = EXAMPLE_FILES[0].parent
+    paper = UniversalModel(load_airframe(root / "paper_quad.toml"))
+    geometry = UniversalModel(load_airframe(root / "quad_x.toml"))
+    np.testing.assert_array_equal(paper.parameter_values, geometry.parameter_values)
+    for _ in range(5):
+        x, U, d = random_state(4, RNG)
+        np.testing.assert_allclose(paper.f(x, U, d), geometry.f(x, U, d), rtol=1e-13, atol=1e-12)
+
+
+PX4_LAYOUTS = sorted(p.stem for p in (__import__("pathlib").Path(__file__).resolve().parents[1]
+                                      / "mheli_sym" / "data" / "px4").glob("*.toml"))
+
+
+@pytest.mark.parametrize("layout", PX4_LAYOUTS)
+def test_px4_layouts_hover(layout):
+    from mheli_sym.airframe import make_airframe
+    from mheli_sym.errors import AirframeError
+
+    try:
+        af = make_airframe(name="px4", mass=1.5, inertia=[0.02, 0.02, 0.04], layout=f"px4:{layout}",
+                           arm_length=0.25, rotor_default={"thrust_coefficient": 1.2e-5,
+                                                           "motor_time_constant": 0.03, "motor_gain": 900.0})
+    except AirframeError as exc:  # layouts that cannot control an axis (tri_y, twin_engine)
+        assert layout in ("tri_y", "twin_engine"), str(exc)
+        return
+    op = UniversalModel(af).trim_hover()
+    assert op.residual <= 1e-9
+    assert np.max(np.abs(numpy_dynamics(af, op.x, op.U, op.d))) <= 1e-9
+    used = ~np.all(af.allocation == 0, axis=1)
+    assert np.all(op.U[used] > 0) and np.all(op.U <= 1)
+    assert op.info["idle_rotors"] == [f"U{i + 1}" for i in np.flatnonzero(~used)]
+    if layout == "quad_x_pusher":
+        assert op.info["idle_rotors"] == ["U5"] and op.U[4] == 0.0
+
+
+def test_example_script_runs(capsys):
+    import importlib.util
+
+    path = EXAMPLE_FILES[0].parents[1] / "define_airframe.py"
+    spec = importlib.util.spec_from_file_location("define_airframe", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    module.main()
+    out = capsys.readouterr().out
+    assert "PBH test with motor inputs: controllable" in out
+    assert "uncontrollable modes -50 (x2)" in out  # 6 rotors, 4 virtual inputs
+    assert "3 states after minimal realisation" in out
