@@ -115,18 +115,22 @@ def px4_layout_names() -> tuple[str, ...]:
 
 
 def _resolve(spec: str | os.PathLike[str], base_dir: Path | None, where: Where) -> tuple[str, str]:
-    """(display source, TOML text) of a layout given as ``px4:NAME``, a bundled NAME or a path."""
+    """(display source, TOML text) of a layout given as ``px4:NAME`` or a path."""
+    if not isinstance(spec, (str, os.PathLike)):
+        raise where.error(
+            f"must be 'px4:NAME' or the path of a PX4 geometry file, got {type(spec).__name__} {spec!r}")
     text_spec = os.fspath(spec)
+    if not isinstance(text_spec, str):
+        raise where.error(f"must be a text path, got {text_spec!r}")
     if text_spec.startswith(PX4_PREFIX):
         name = text_spec[len(PX4_PREFIX) :]
         if name not in px4_layout_names():
             import difflib
 
             close = difflib.get_close_matches(name, px4_layout_names(), n=1)
-            hint = f"; did you mean 'px4:{close[0]}'?" if close else ""
+            hint = f" (did you mean 'px4:{close[0]}'?)" if close else ""
             raise where.error(
-                f"unknown PX4 layout '{text_spec}'{hint} Bundled layouts: "
-                + ", ".join(px4_layout_names())
+                f"unknown PX4 layout '{text_spec}'{hint}; bundled layouts: " + ", ".join(px4_layout_names())
             )
         res = resources.files("mheli_sym") / "data" / "px4" / f"{name}.toml"
         return f"px4:{name}", res.read_text(encoding="utf-8")

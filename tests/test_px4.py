@@ -196,7 +196,7 @@ def test_px4_layout_needs_thrust_coefficient():
 
 
 def test_unknown_px4_layout_has_did_you_mean():
-    with pytest.raises(AirframeError, match=r"key 'layout': unknown PX4 layout 'px4:quad_xx'; did you mean 'px4:quad_x'\?"):
+    with pytest.raises(AirframeError, match=r"key 'layout': unknown PX4 layout 'px4:quad_xx' \(did you mean 'px4:quad_x'\?\); bundled layouts: dodeca_bottom_cox, "):
         make_airframe(name="x", mass=1.0, inertia=[0.01, 0.01, 0.02], layout="px4:quad_xx", arm_length=0.2,
                       rotor_default=DEFAULT)
 
@@ -221,4 +221,11 @@ def test_px4_layouts_with_fewer_than_4_rotors_are_not_airframes(name, axis):
     with pytest.raises(AirframeError, match=rf"key 'layout': the rotor layout cannot control every axis: .*-> {axis} "
                                             r"cannot be controlled; it has [23] rotor\(s\).*still loads as a layout"):
         make_airframe(name="x", mass=1.0, inertia=[0.01, 0.01, 0.02], layout=f"px4:{name}", arm_length=0.2,
+                      rotor_default=DEFAULT)
+
+
+@pytest.mark.parametrize("layout", [3, [], b"quad_x.toml"])
+def test_layout_of_wrong_type(layout):
+    with pytest.raises(AirframeError, match=r"key 'layout': must be "):
+        make_airframe(name="x", mass=1.0, inertia=[0.01, 0.01, 0.02], layout=layout, arm_length=0.2,
                       rotor_default=DEFAULT)
