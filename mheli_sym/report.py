@@ -226,3 +226,98 @@ def write_json(path: str | Path, data: Any) -> Path:
     except OSError as exc:
         raise ReportError(f"cannot write {str(path)!r}: {exc}") from exc
     return path
+
+
+# ------------------------------------------------------------------------------------------------
+# the report of the paper study (mheli paper)
+
+FIGURES: tuple[tuple[str, str], ...] = (
+    ("fig4_controller_reduction.png",
+     "Fig. 4: singular values of the full and the reduced (10-state) H-infinity loop-shaping controller."),
+    ("fig5_hinf_loop.png",
+     "Fig. 5: H-infinity loop (broken at the plant input): sigma(S), sigma(T) and the robust stability "
+     "bound 1/|V_hf| of eq. (18)."),
+    ("fig9_dob_lead.png",
+     "Fig. 9: roll-channel loop at the plant input: LQG alone, LQG + DOB without and with the lead "
+     "compensator of eq. (14)."),
+    ("fig11_sensitivities.png", "Fig. 11: sigma_max(T) and sigma_max(S) of both designs."),
+    ("fig12_pulse.png", "Fig. 12(a, b): circle tracking under the square pulse (path, error, roll, pitch)."),
+    ("fig12_sine.png", "Fig. 12(c, d): circle tracking under the continuous sine perturbation."),
+    ("robustness_maps.png",
+     "Robustness maps: maximum cross-track error over the (k_d, omega_d) grid; red crosses: unbounded flights."),
+)
+
+
+def _f(x: Any, fmt: str = ".4g") -> str:
+    if x is None:
+        return "n/a"
+    if isinstance(x, bool):
+        return "yes" if x else "no"
+    if isinstance(x, float) and not math.isfinite(x):
+        return "inf" if x > 0 else "n/a"
+    return format(x, fmt) if isinstance(x, int | float) else str(x)
+
+
+def paper_report(metrics: dict, claims: Sequence[dict]) -> Report:
+    """The ``mheli paper`` report from its metrics (``metrics.json`` content) and claims rows."""
+    af = metrics["airframe"]
+    st = metrics["settings"]
+    h, d = metrics["hinf"], metrics["dob"]
+    rep = Report(f"mheli paper: {af['name']} ({af['n_rotors']} rotors, {af['mass']:g} kg)")
+    rep.paragraph(
+        "The study of the reference paper run end to end by mheli-sym: the H-infinity loop-shaping and the "
+        "LQG + DOB attitude designs (section 3), their robustness criteria eq. (18) and eq. (20) with LMI "
+        "certificates (section 5), the circle of section 5 flown by the full loop of Fig. 10 (cross-track "
+        "guidance eqs. 15-16, attitude controller, allocation D_s, nonlinear model) in the compiled simulator, "
+        "and the (k_d, omega_d) robustness sweep.")
+    rep.paragraph(f"Airframe file: {af['file']}. Run time: {metrics.get('seconds', {}).get('total', float('nan')):.1f} s.")
+    rep.heading("Results", 2)
+    sc = ("nominal", "pulse", "sine")
+    rows = [
+        ("eq. (18) ||V_hf T||_inf", _f(h["robust_stability"]), _f(d["robust_stability"])),
+        ("eq. (18) passed (< 1)", _f(h["robust_stability_passed"]), _f(d["robust_stability_passed"])),
+        ("eq. (20) ||[V_hf T; rho V_lf S]||_inf", _f(h["mixed_sensitivity"]), _f(d["mixed_sensitivity"])),
+        ("eq. (20) passed (< 1)", _f(h["mixed_sensitivity_passed"]), _f(d["mixed_sensitivity_passed"])),
+        ("both certified (LMI, re-verified)", _f(h["certified"]), _f(d["certified"])),
+        ("sigma_max(S(j0.1))", _f(h["sigma_S_0.1"]), _f(d["sigma_S_0.1"])),
+        ("sigma_max(S(j1))", _f(h["sigma_S_1"]), _f(d["sigma_S_1"])),
+        ("sigma_max(T(j10))", _f(h["sigma_T_10"]), _f(d["sigma_T_10"])),
+        ("controller states", _f(h["controller_order"]), _f(d["controller_order"])),
+        ("gamma, epsilon (eq. 10)", f"{_f(h['gamma'])}, {_f(h['epsilon'])}", "-"),
+    ]
+    for s in sc:
+        a, b = h["scenarios"][s], d["scenarios"][s]
+        rows.append((f"{s}: RMS / max cross-track error [m]",
+                     f"{_f(a['rms_error'], '.3g')} / {_f(a['max_error'], '.3g')}",
+                     f"{_f(b['rms_error'], '.3g')} / {_f(b['max_error'], '.3g')}"))
+    rep.table(("quantity", "H-infinity", "LQG + DOB"), rows, "Both designs on the same airframe and loop")
+    wd = list(h["stable_region"].keys())
+    rep.table(("omega_d", *wd), [("H-infinity: largest bounded k_d", *[h["stable_region"][w] for w in wd]),
+                                 ("LQG + DOB: largest bounded k_d", *[d["stable_region"][w] for w in wd])],
+              "Stable region: for each omega_d the largest k_d [rad/s^2] of the grid with every flight up to "
+              f"it bounded (cross-track error < {st['error_bound']:g} m, tilt < 1.2 rad)")
+    rep.heading("The paper's claims, checked", 2)
+    rep.table(("claim", "paper", "ours", "holds", "note"),
+              [(c["claim"], c["paper"], c["ours"], "n/a" if c["holds"] is None else c["holds"], c["note"])
+               for c in claims], "Paper statements beside this reproduction")
+    rep.heading("Readings and departures", 2)
+    items = [
+        "S and T are those of the 3x3 loop broken at the plant input (moment commands): at the 6-output plant "
+        "output sigma_max(S) >= 1 at all frequencies (rank-3 loop), see mheli_sym.designs.",
+        f"The load perturbation acts on {', '.join(st['channels'])} (the yaw authority of the rotors is about "
+        "20 times smaller than roll/pitch; the paper notes psi is less affected).",
+        "Guidance eq. (16) as read in MODEL-CONVENTIONS, gains from bandwidths "
+        f"{st['guidance']}; a feed-forward of the reference acceleration is used when 'feedforward' > 0 "
+        "(the paper's law has none).",
+        "The paper gives no airframe data, no circle radius, no sweep units and no V_hf/V_lf: the numbers of "
+        "its claims are compared in kind, not expected to match.",
+        *metrics.get("notes", []),
+    ]
+    for it in items:
+        rep.paragraph("- " + it)
+    rep.heading("Figures", 2)
+    for path, caption in FIGURES:
+        rep.figure(path, caption)
+    rep.heading("Settings", 2)
+    rep.preformatted(json.dumps(st, indent=1, default=str))
+    return rep
