@@ -12,7 +12,7 @@ MODEL-CONVENTIONS.md (eq. 13 is the standard binomial Q-filter). Procedure:
 2. One DOB per channel (roll ``uphi -> phi``, pitch ``utheta -> theta``, yaw ``upsi -> psi``, Fig. 7) with
    the nominal model ``P_n`` linearised while the aircraft rotates at a constant rate about that
    channel's axis (``model.trim_rate(p=...)``, ``q=...``, ``r=...``: "the state when the system is
-   vulnerable to this kind of disturbance"), a binomial Q-filter (eq. 13) of order ``m = n + 1`` (rule of
+   vulnerable to this kind of disturbance"), a binomial Q-filter (eq. 13) of order ``m = n`` (rule of
    thumb ``m <= n + 3``, n the relative degree of ``P_n``) and bandwidth ``omega_c`` equal to the cutoff
    of ``P_n`` (rule ``omega_c < 2 x cutoff``), and the lead compensator of eq. (14) ahead of Q
    (:func:`synthesis.dob.binomial_q`, :func:`synthesis.dob.lead`, :func:`synthesis.dob.dob`).
@@ -80,7 +80,10 @@ class DobSettings:
         Constant body rate [rad/s] of the rotation trim at which each channel's nominal model is taken
         (rotation about the channel's own axis). Default 2 rad/s.
     q_order_offset : int
-        ``m - n`` of the binomial Q-filter, 0..3 (rule ``m <= n + 3``). Default 1.
+        ``m - n`` of the binomial Q-filter, 0..3 (rule ``m <= n + 3``). Default 0: Q of the same order as
+        ``P_n`` (section 3.2: "the same or higher order"), ``Q = 1/(tau s + 1)^n``; on the reference
+        quadrotor m = n + 1 lowers sigma(S) further but raises the peak of T at the plant input from
+        1.9 to 2.9 and fails eq. (18) with the default uncertainty weight.
     q_bandwidth_ratio : float
         ``omega_c / cutoff(P_n)`` (rule: below 2). Default 1.
     lead : tuple of (float, float) or None
@@ -97,7 +100,7 @@ class DobSettings:
     process_noise: float = 1.0
     measurement_noise: float = 0.1
     rate: float = 2.0
-    q_order_offset: int = 1
+    q_order_offset: int = 0
     q_bandwidth_ratio: float = 1.0
     lead: tuple[float, float] | None = (2.0, 1.0)
     gain_ratio: tuple[float, float] = (0.5, 2.0)

@@ -172,7 +172,8 @@ def feedback_to_two_dof(K: control.StateSpace, name: str = "controller") -> cont
     n = A.shape[0]
     B = B.reshape(n, 6)
     D = D.reshape(3, 6)
-    sys = control.ss(A, np.hstack([-B, B[:, :3]]), -C.reshape(3, n), np.hstack([-D, D[:, :3]]))
+    # u = -C xk - D (y - [r; 0]),  xk' = A xk + B (y - [r; 0])
+    sys = control.ss(A, np.hstack([B, -B[:, :3]]), -C.reshape(3, n), np.hstack([-D, D[:, :3]]))
     return named(sys, inputs=[*MEASURED_NAMES, *REFERENCE_NAMES], outputs=ATTITUDE_INPUTS,
                  states=list(K.state_labels), name=name)
 

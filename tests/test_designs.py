@@ -143,6 +143,11 @@ def test_hinf_tracks_attitude_and_rejects_constant_dp(model, hover, hinf):
     from synthesis.lqg import tracking_closed_loop
 
     cl = tracking_closed_loop(hinf.G, hinf.controller, 3)
+    assert np.max(np.linalg.eigvals(cl.A).real) < 0
+    # the 2-DOF form is u = -K (y - [r; 0]): its y-columns are exactly -K
+    for w in (0.1, 3.0, 40.0):
+        np.testing.assert_allclose(np.asarray(hinf.controller(1j * w))[:, :6], -np.asarray(hinf.K(1j * w)),
+                                   rtol=1e-12, atol=1e-14)
     dc = np.asarray(cl.dcgain())[:3, :]
     np.testing.assert_allclose(dc, np.eye(3), atol=1e-8)  # integral action of W1
     lin = hinf.linear_model
@@ -231,6 +236,7 @@ def test_dob_tracks_references(dobd):
 
     for ctrl in (dobd.controller, dobd.lqg_controller):
         cl = tracking_closed_loop(dobd.G, ctrl, 3)
+        assert np.max(np.linalg.eigvals(cl.A).real) < 0
         np.testing.assert_allclose(np.asarray(cl.dcgain())[:3, :], np.eye(3), atol=1e-8)
 
 
@@ -265,3 +271,107 @@ def test_dob_to_dict_and_bad_settings(model, hover, dobd):
         DobSettings(lead=(1.0,))
     with pytest.raises(DesignError, match="settings must be a DobSettings"):
         design_dob(model, op=hover, settings={"rate": 2.0})
+
+
+# ------------------------------------------------------------------------------------------------
+# section 5: eqs. (18) and (20) with certificates
+
+
+def _input_loop(G, K):
+    """S and T at the plant input by python-control's own interconnections."""
+    L = K * G
+    T = control.feedback(L, np.eye(3))
+    S = control.feedback(control.ss([], [], [], np.eye(3)), L)
+    return S, T
+
+
+@pytest.fixture(scope="module")
+def hinf_cert(hinf):
+    from mheli_sym.designs import certify_design
+
+    return certify_design(hinf)
+
+
+@pytest.mark.slycot
+def test_certify_hinf_values_match_slycot_and_certificates_verify(hinf, hinf_cert):
+    from mheli_sym.designs import DEFAULT_RHO, default_v_hf, default_v_lf
+
+    S, T = _input_loop(hinf.G, hinf.K)
+    vhf = control.append(*[control.ss(default_v_hf())] * 3)
+    vlf = control.append(*[control.ss(default_v_lf())] * 3)
+    eq18, _ = control.linfnorm(vhf * T)
+    eq20, _ = control.linfnorm(_stack(vhf * T, DEFAULT_RHO * (vlf * S)))
+    assert hinf_cert.robust_stability.value == pytest.approx(float(eq18), rel=1e-6)
+    assert hinf_cert.mixed_sensitivity.value == pytest.approx(float(eq20), rel=1e-6)
+    assert hinf_cert.robust_stability.value < 1 and hinf_cert.mixed_sensitivity.value < 1
+    assert hinf_cert.certified and hinf_cert.verified
+    for key in ("eq18", "eq20"):
+        cert = hinf_cert.certificates[key]
+        info = hinf_cert.certificate_info[key]
+        assert cert.verify().passed
+        assert info["gamma"] + info["delta"] <= 1.0  # ||G|| <= ||G_r|| + delta < gamma + delta <= 1
+
+
+def _stack(top, bottom):
+    """[top; bottom] for two systems with the same inputs (block realisation)."""
+    A = sla.block_diag(np.asarray(top.A), np.asarray(bottom.A))
+    B = np.vstack([np.asarray(top.B), np.asarray(bottom.B)])
+    C = sla.block_diag(np.asarray(top.C), np.asarray(bottom.C))
+    D = np.vstack([np.asarray(top.D), np.asarray(bottom.D)])
+    return control.ss(A, B, C, D)
+
+
+def test_certificate_json_round_trip_and_tamper(hinf_cert):
+    import json
+
+    from synthesis.certify import verify_json
+
+    d = hinf_cert.to_dict()
+    text = json.dumps(d["eq18"]["certificate"])
+    assert verify_json(text).passed
+    tampered = json.loads(text)
+    tampered["gamma"] = 0.5 * tampered["gamma"]
+    assert not verify_json(json.dumps(tampered)).passed
+
+
+def test_certify_fails_for_large_uncertainty(hinf):
+    from mheli_sym.designs import certify_design
+
+    big = control.tf([1.0 / 5.0, 0.5], [1.0 / 50.0, 1.0])  # 50 % at DC, 10x above 50 rad/s
+    res = certify_design(hinf, V_hf=big)
+    assert res.robust_stability.value > 1 and not res.robust_stability.passed
+    assert res.certificates["eq18"] is None and not res.certified
+
+
+def test_certify_dob_and_the_output_point(dobd, hinf, hinf_cert):
+    from mheli_sym.designs import certify_design
+
+    res = certify_design(dobd)
+    S, T = _input_loop(dobd.G, dobd.K)
+    assert res.robust_stability.stable
+    # eq. (18) against a dense frequency grid of python-control's T (a lower bound of the norm)
+    w = np.logspace(-2, 3, 2000)
+    from mheli_sym.designs import default_v_hf
+
+    resp = np.moveaxis(np.asarray(T.frequency_response(w).complex), -1, 0)
+    grid = np.max(np.abs(np.asarray(default_v_hf()(1j * w))).ravel()
+                  * np.linalg.svd(resp, compute_uv=False)[:, 0])
+    assert grid <= res.robust_stability.value * (1 + 1e-9)
+    assert res.robust_stability.value <= grid * 1.01
+    assert res.certified  # the default DOB design passes eqs. (18) and (20) with the default weights
+    # section 5 comparison: H-infinity has the larger robust-stability margin (smaller eq. 18 value)
+    assert hinf_cert.robust_stability.value < res.robust_stability.value
+    # at the plant output the 6x6 loop has rank 3: sigma_max(S) >= 1, eq. (20) cannot hold
+    out = certify_design(hinf, point="output")
+    assert not out.mixed_sensitivity.passed
+
+
+def test_certify_bad_arguments(hinf):
+    from mheli_sym.designs import certify_design
+
+    with pytest.raises(DesignError, match="point must be one of"):
+        certify_design(hinf, point="middle")
+    with pytest.raises(DesignError, match="rho must be a finite number > 0"):
+        certify_design(hinf, rho=-1.0)
+    with pytest.raises(DesignError, match="must have StateSpace attributes G"):
+        certify_design(object())

@@ -1,0 +1,314 @@
+"""Multirotor attitude designs of the reference paper and their certification (sections 3 and 5).
+
+Equation numbers refer to the reference paper (../shared/reference-paper.md). This module gathers
+
+- :func:`design_hinf` (section 3.1, H-infinity loop shaping, reduced to 10 states; designs_hinf.py),
+- :func:`design_dob` (section 3.2, LQG + disturbance observers; designs_dob.py),
+- :func:`certify_design`: the robustness criteria of section 5, eq. (18) ``||V_hf T||_inf < 1`` and
+  eq. (20) ``||[V_hf T; rho V_lf S]||_inf < 1``, computed by :mod:`synthesis.analysis` and certified
+  by bounded-real LMIs (:mod:`synthesis.certify`) that re-verify in numpy.
+
+Where the loop is broken. The paper's plant is 6x3 (``y = phi theta psi p q r``, ``u = uphi utheta
+upsi``). At the plant OUTPUT the loop gain ``G K`` (6x6) has rank 3, so ``sigma_max(S) >= 1`` at every
+frequency and eq. (20) can never hold: a non-square loop has no small output sensitivity. The rotor-damping
+uncertainty of section 5 perturbs the rotor (motor) dynamics, i.e. it acts at the plant INPUT, in the
+directions of the three moment commands. The default ``point="input"`` therefore evaluates eqs. (18) and
+(20) with ``S = (I + K G)^-1`` and ``T = K G (I + K G)^-1`` (3x3), the loop broken at the plant input,
+still in the negative-feedback convention of eq. (11); ``point="output"`` is available.
+
+Default weights (the rotor-damping uncertainty of section 5, a multiplicative input uncertainty of the
+standard form ``(tau s + r0)/((tau/r_inf) s + 1)``, S. Skogestad and I. Postlethwaite, *Multivariable
+Feedback Control*, 2nd ed., 2005, eq. (7.38)):
+
+- ``V_hf(s) = (s/40 + 0.2)/(s/80 + 1)``: 20 % (-14 dB) relative uncertainty of the rotor response at low
+  frequency (load-dependent rotor efficiency, section 2), 100 % at about 45 rad/s, 200 % (+6 dB) at high
+  frequency (unmodelled rotor/motor dynamics);
+- ``V_lf(s) = (s/2 + 1)/(s + 1e-4)``: the performance weight ``(s/M + w_b)/(s + w_b A)`` (ibid. eq. 2.105)
+  with bandwidth ``w_b = 1`` rad/s, peak ``M = 2`` and steady-state error ``A = 1e-4``: the low-frequency
+  load perturbation has to be rejected below 1 rad/s;
+- ``rho = 0.5`` (the paper: rho in (0, 1)).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+import warnings
+from dataclasses import dataclass, field
+from typing import Any
+
+import control
+import numpy as np
+
+from .designs_common import DesignError
+from .designs_dob import DobDesign, DobSettings, design_dob
+from .designs_hinf import HinfDesign, HinfWeights, design_hinf
+
+__all__ = [
+    "DEFAULT_RHO",
+    "DesignCertificate",
+    "DobDesign",
+    "DobSettings",
+    "HinfDesign",
+    "HinfWeights",
+    "certify_design",
+    "certify_loop",
+    "default_v_hf",
+    "default_v_lf",
+    "design_dob",
+    "design_hinf",
+]
+
+DEFAULT_RHO = 0.5
+_POINTS = ("input", "output")
+
+
+def default_v_hf() -> control.TransferFunction:
+    """Default rotor-damping uncertainty bound of eq. (17): ``(s/40 + 0.2)/(s/80 + 1)`` (module docstring)."""
+    return control.tf([1.0 / 40.0, 0.2], [1.0 / 80.0, 1.0])
+
+
+def default_v_lf() -> control.TransferFunction:
+    """Default low-frequency tracking weight of eq. (19): ``(s/2 + 1)/(s + 1e-4)`` (module docstring)."""
+    return control.tf([0.5, 1.0], [1.0, 1e-4])
+
+
+def _tf_coefficients(V: Any) -> dict[str, Any]:
+    if isinstance(V, int | float):
+        return {"num": [float(V)], "den": [1.0]}
+    try:
+        tf = control.tf(V) if not isinstance(V, control.TransferFunction) else V
+        if tf.ninputs == 1 and tf.noutputs == 1:
+            return {"num": np.asarray(tf.num[0][0], float).tolist(),
+                    "den": np.asarray(tf.den[0][0], float).tolist()}
+    except (TypeError, ValueError):  # pragma: no cover - a MIMO weight without tf form
+        pass
+    return {"description": repr(V)}
+
+
+@dataclass(frozen=True)
+class DesignCertificate:
+    """Section 5 robustness of a design: eqs. (18) and (20) with their certificates.
+
+    Attributes
+    ----------
+    kind : str
+        ``"hinf"``, ``"dob"`` or the kind stored with a loaded controller.
+    point : str
+        ``"input"`` or ``"output"``: where the loop is broken (module docstring).
+    robust_stability : synthesis.analysis.CriterionResult
+        Eq. (18): ``value`` = ``||V_hf T||_inf`` (by :func:`synthesis.norms.hinfnorm`), ``passed``,
+        ``peak_frequency``, ``system`` (the weighted closed loop).
+    mixed_sensitivity : synthesis.analysis.CriterionResult
+        Eq. (20): ``||[V_hf T; rho V_lf S]||_inf``.
+    certificates : dict
+        ``{"eq18": Certificate | None, "eq20": Certificate | None}``: bounded-real certificates of
+        ``||G_r||_inf < 1 - delta`` for a balanced realisation ``G_r`` of the weighted closed loop with
+        ``||G - G_r||_inf <= delta`` (the numerically zero Hankel singular values truncated; ``delta`` the
+        larger of Glover's a-priori bound and the achieved error), which proves ``||G||_inf < 1``;
+        ``None`` when the criterion fails.
+    certificate_info : dict
+        Per criterion: ``order`` (states of ``G``), ``certified_order``, ``delta``, ``gamma`` (the bound
+        certified for ``G_r``), or ``error`` when no certificate could be built.
+    rho : float
+    v_hf, v_lf : dict
+        Numerator/denominator coefficients of the weights used.
+    verified : bool
+        Both certificates exist and re-verify in numpy (``Certificate.verify``), independent of the
+        LMI solver.
+    seconds : float
+        Wall time of the analysis and certification.
+    """
+
+    kind: str
+    point: str
+    robust_stability: Any
+    mixed_sensitivity: Any
+    certificates: dict
+    certificate_info: dict
+    rho: float
+    v_hf: dict
+    v_lf: dict
+    verified: bool
+    seconds: float = field(default=0.0)
+
+    @property
+    def certified(self) -> bool:
+        """Eq. (18) and eq. (20) both hold (< 1, stable loop) and both certificates re-verify."""
+        return bool(self.robust_stability.passed and self.mixed_sensitivity.passed and self.verified)
+
+    def to_dict(self) -> dict[str, Any]:
+        """Values, pass flags, weights and the certificates (JSON text)."""
+        return {
+            "kind": self.kind,
+            "point": self.point,
+            "rho": self.rho,
+            "v_hf": self.v_hf,
+            "v_lf": self.v_lf,
+            "eq18": self._criterion_dict("eq18", self.robust_stability),
+            "eq20": self._criterion_dict("eq20", self.mixed_sensitivity),
+            "verified": self.verified,
+            "certified": self.certified,
+            "seconds": self.seconds,
+        }
+
+    def _criterion_dict(self, key: str, result: Any) -> dict[str, Any]:
+        cert = self.certificates.get(key)
+        return {
+            "value": float(result.value),
+            "passed": bool(result.passed),
+            "peak_frequency": float(result.peak_frequency),
+            "stable": bool(result.stable),
+            "certificate": None if cert is None else json.loads(cert.to_json()),
+            "certificate_info": dict(self.certificate_info.get(key, {})),
+        }
+
+
+def certify_loop(
+    G: control.StateSpace,
+    K: control.StateSpace,
+    V_hf: Any = None,
+    V_lf: Any = None,
+    rho: float = DEFAULT_RHO,
+    *,
+    point: str = "input",
+    kind: str = "controller",
+) -> DesignCertificate:
+    """Eqs. (18) and (20) for the negative-feedback loop ``y = G u``, ``u = -K y``.
+
+    Parameters
+    ----------
+    G : control.StateSpace
+        Plant (p outputs, m inputs).
+    K : control.StateSpace
+        Controller (p inputs, m outputs), negative feedback (eq. 11).
+    V_hf, V_lf : SISO TransferFunction / StateSpace / float, optional
+        Stable, proper weights; default :func:`default_v_hf`, :func:`default_v_lf`.
+    rho : float
+        Tracking weight of eq. (20), > 0.
+    point : {"input", "output"}
+        Break the loop at the plant input (``S = (I + K G)^-1``, default) or output
+        (``S = (I + G K)^-1``).
+    kind : str
+        Label stored in the result.
+
+    Returns
+    -------
+    DesignCertificate
+
+    Raises
+    ------
+    DesignError
+        Unknown ``point`` or non-finite ``rho``.
+    synthesis.errors.SynthesisError
+        Unstable or improper weights, shape mismatch of G and K.
+    """
+    from synthesis.analysis import mixed_sensitivity, robust_stability
+
+    if point not in _POINTS:
+        raise DesignError(f"certify: point must be one of {_POINTS}, got {point!r}")
+    if isinstance(rho, bool) or not isinstance(rho, int | float) or not math.isfinite(rho) or rho <= 0:
+        raise DesignError(f"certify: rho must be a finite number > 0 (the paper: 0 < rho < 1), got {rho!r}")
+    V_hf = default_v_hf() if V_hf is None else V_hf
+    V_lf = default_v_lf() if V_lf is None else V_lf
+    t0 = time.perf_counter()
+    # swapping the roles of G and K breaks the same negative-feedback loop at the plant input
+    first, second = (K, G) if point == "input" else (G, K)
+    eq18 = robust_stability(first, second, V_hf, certify=False)
+    eq20 = mixed_sensitivity(first, second, V_hf, V_lf, float(rho), certify=False)
+    certificates: dict[str, Any] = {}
+    info: dict[str, Any] = {}
+    for key, res in (("eq18", eq18), ("eq20", eq20)):
+        if res.passed:
+            certificates[key], info[key] = _certificate_below_one(res.system, key)
+        else:
+            certificates[key] = None
+            info[key] = {"error": f"{key} does not hold (value {res.value:.6g} >= 1 or unstable loop)"}
+    verified = all(c is not None and bool(c.verify().passed) for c in certificates.values())
+    return DesignCertificate(
+        kind=kind, point=point, robust_stability=eq18, mixed_sensitivity=eq20,
+        certificates=certificates, certificate_info=info, rho=float(rho),
+        v_hf=_tf_coefficients(V_hf), v_lf=_tf_coefficients(V_lf), verified=verified,
+        seconds=time.perf_counter() - t0,
+    )
+
+
+def _certificate_below_one(system: control.StateSpace, criterion: str) -> tuple[Any, dict[str, Any]]:
+    """Bounded-real certificate that ``||system||_inf < 1``, via a well-conditioned balanced realisation.
+
+    The weighted closed loops mix rotor-speed states (B entries ~1e5), slow weight poles (1e-4 rad/s) and
+    uncontrollable rotor modes; the bounded-real LMI on the raw realisation stalls (Clarabel
+    "AlmostSolved"). The square-root balanced truncation of :func:`synthesis.reduce.balred` removes the
+    numerically zero Hankel singular values (below 1e-9 of the largest, at least one state) and returns a
+    balanced ``G_r``; ``delta`` is the larger of Glover's bound (2 x the discarded values) and the achieved
+    ``||G - G_r||_inf`` (:func:`synthesis.norms.hinfnorm`), times 1.001. Certifying
+    ``||G_r||_inf < 1 - delta`` then proves ``||G||_inf < 1``. Falls back to the raw realisation.
+    """
+    from synthesis.certify import bounded_real_certificate
+    from synthesis.errors import SynthesisError
+    from synthesis.reduce import balred
+
+    n = int(system.nstates)
+    info: dict[str, Any] = {"order": n}
+    errors = []
+    if n > 1:
+        try:
+            hsv = np.asarray(balred(system, n).hankel_singular_values, dtype=float)
+            r = int(np.sum(hsv > 1e-9 * hsv[0])) if hsv.size else 0
+            r = max(1, min(r, n - 1))
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", UserWarning)
+                red = balred(system, r)
+            # Glover's a-priori bound relies on accurate Hankel singular values, which ill-conditioned
+            # gramians do not deliver: take the larger of it and the achieved error (hinfnorm)
+            delta = max(float(red.error_bound), float(red.error)) * (1.0 + 1e-3)
+            gamma = 1.0 - delta * (1.0 + 1e-6) - 1e-12
+            meta = {"criterion": criterion, "original_order": n, "delta": delta,
+                    "claim": "||G||_inf <= ||G_r||_inf + delta < gamma + delta <= 1"}
+            cert = bounded_real_certificate(red.system, gamma, metadata=meta)
+            info.update({"certified_order": int(red.system.nstates), "delta": delta, "gamma": gamma,
+                         "achieved_reduction_error": float(red.error)})
+            return cert, info
+        except SynthesisError as exc:  # InfeasibleError / SolverError derive from it
+            errors.append(f"balanced realisation: {exc}")
+    try:
+        cert = bounded_real_certificate(system, 1.0, metadata={"criterion": criterion})
+        info.update({"certified_order": n, "delta": 0.0, "gamma": 1.0})
+        return cert, info
+    except SynthesisError as exc:
+        errors.append(f"raw realisation: {exc}")
+    info["error"] = "; ".join(errors)
+    return None, info
+
+
+def certify_design(
+    design: Any,
+    V_hf: Any = None,
+    V_lf: Any = None,
+    rho: float = DEFAULT_RHO,
+    *,
+    point: str = "input",
+) -> DesignCertificate:
+    """Section 5 criteria (eqs. 18 and 20) with certificates for a design.
+
+    Parameters
+    ----------
+    design : HinfDesign, DobDesign or any object with ``G`` (plant) and ``K`` (negative-feedback
+        controller) StateSpace attributes (e.g. a controller loaded by the command line).
+    V_hf, V_lf, rho, point
+        See :func:`certify_loop`; the defaults are documented in the module docstring.
+
+    Returns
+    -------
+    DesignCertificate
+        ``robust_stability`` (eq. 18), ``mixed_sensitivity`` (eq. 20), ``certified``.
+    """
+    G = getattr(design, "G", None)
+    K = getattr(design, "K", None)
+    if not isinstance(G, control.StateSpace) or not isinstance(K, control.StateSpace):
+        raise DesignError(
+            f"certify_design: design must have StateSpace attributes G (plant) and K (controller), got "
+            f"{type(design).__name__}; pass the result of design_hinf() or design_dob()"
+        )
+    return certify_loop(G, K, V_hf, V_lf, rho, point=point, kind=str(getattr(design, "kind", "controller")))
