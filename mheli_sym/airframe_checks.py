@@ -210,8 +210,8 @@ def inertia_matrix(value: Any, where: Where) -> np.ndarray:
     if np.max(asym) > 1e-9 * max(scale, 1e-300):
         i, j = np.unravel_index(np.argmax(asym), asym.shape)
         raise where.error(
-            f"inertia must be symmetric: I[{i + 1}][{j + 1}] = {inertia[i, j]:g} but "
-            f"I[{j + 1}][{i + 1}] = {inertia[j, i]:g}"
+            f"inertia must be symmetric: I[{i + 1}][{j + 1}] = {inertia[i, j]:.10g} but "
+            f"I[{j + 1}][{i + 1}] = {inertia[j, i]:.10g}"
         )
     inertia = 0.5 * (inertia + inertia.T)
     eig = np.linalg.eigvalsh(inertia)
@@ -264,12 +264,12 @@ def paper_rotor_tables(e_value: Any, arm: Any, names: Any, where: Where) -> tupl
         for i in range(n):
             if e[j, i] not in (-1.0, 0.0, 1.0):
                 raise where.at("E").error(
-                    f"entry e_{j + 1}{i + 1} (row {AXIS_NAMES[j]}, rotor {i + 1}) is {e[j, i]:g}; "
+                    f"entry e_{j + 1}{i + 1} (row {AXIS_NAMES[j]}, rotor {i + 1}) is {e[j, i]:.10g}; "
                     "entries must be -1, 0 or 1")
     for i in range(n):
         if e[0, i] != 1.0:
             raise where.at("E").error(
-                f"thrust row entry e_1{i + 1} (rotor {i + 1}) is {e[0, i]:g}; in the paper form every "
+                f"thrust row entry e_1{i + 1} (rotor {i + 1}) is {e[0, i]:.10g}; in the paper form every "
                 "rotor thrusts up (e_1i = 1). For other axes use the geometry form with 'axis'")
         if e[3, i] == 0.0:
             raise where.at("E").error(

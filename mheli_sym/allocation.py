@@ -137,11 +137,11 @@ def allocation_violations(contribution: np.ndarray, d_s: np.ndarray) -> list[tup
             val, sign = d[i, j], e[i, j]
             if sign == 0:
                 if val != 0:
-                    out.append((i, j, f"is {val:g} but E has e = 0 there, so it must be 0"))
+                    out.append((i, j, f"is {val:.10g} but E has e = 0 there, so it must be 0"))
             elif val == 0:
                 out.append((i, j, f"is 0, i.e. k = 0, but k must be in (0, 1] (e = {sign:+.0f})"))
             elif np.sign(val) != sign:
-                out.append((i, j, f"is {val:g}: its sign is opposite to e = {sign:+.0f}"))
+                out.append((i, j, f"is {val:.10g}: its sign is opposite to e = {sign:+.0f}"))
             elif abs(val) > 1.0:
-                out.append((i, j, f"is {val:g}: k = |D_s| = {abs(val):g} is above 1"))
+                out.append((i, j, f"is {val:.10g}: k = |D_s| = {abs(val):.10g} is above 1"))
     return out
