@@ -402,27 +402,56 @@ def _siso_response(A, b, c, d, w: float) -> complex:
     return complex(c @ np.linalg.solve(1j * w * np.eye(n) - A, b) + d)
 
 
-def _classical(l_of_w, grid):
-    vals = np.array([l_of_w(w) for w in grid])
+def _freqresp(A, B, C, D, w: np.ndarray) -> np.ndarray:
+    """``C (j w I - A)^-1 B + D`` for all ``w``, shape (k, p, m) (modal form when well conditioned)."""
+    n = A.shape[0]
+    if n == 0:
+        return np.broadcast_to(D.astype(complex), (len(w),) + D.shape).copy()
+    lam, V = np.linalg.eig(A)
+    if np.linalg.cond(V) < 1e6:
+        Bm = np.linalg.solve(V, B)
+        Cm = C @ V
+        inv = 1.0 / (1j * w[:, None] - lam[None, :])  # (k, n)
+        return np.einsum("pn,kn,nm->kpm", Cm, inv, Bm) + D[None]
+    eye = np.eye(n)
+    return np.array([C @ np.linalg.solve(1j * wi * eye - A, B) + D for wi in w])
+
+
+def _refine(f, lo, hi):
+    return sopt.brentq(f, lo, hi, xtol=1e-14, rtol=1e-12)
+
+
+def _classical(l_of_w, grid, vals, n_refine: int = 3):
+    """Classical margins from grid values ``vals = l(j grid)``; the best candidates are refined exactly."""
     gm_up, gm_lo, w_gm = math.inf, 0.0, math.nan
-    im = vals.imag
-    for i in np.nonzero(np.sign(im[:-1]) * np.sign(im[1:]) < 0)[0]:
-        wc = sopt.brentq(lambda w: l_of_w(w).imag, grid[i], grid[i + 1], xtol=1e-14, rtol=1e-12)
-        lv = l_of_w(wc)
-        if lv.real < 0:
-            a = -lv.real
-            if a < 1 and 1 / a < gm_up:
-                gm_up, w_gm = 1 / a, wc
-            elif a > 1:
-                gm_lo = max(gm_lo, 1 / a)
+    im, re = vals.imag, vals.real
+    idx = np.nonzero((np.sign(im[:-1]) * np.sign(im[1:]) < 0) & ((re[:-1] < 0) | (re[1:] < 0)))[0]
+    if idx.size:
+        frac = im[idx] / (im[idx] - im[idx + 1])
+        a_est = -(re[idx] + frac * (re[idx + 1] - re[idx]))
+        up = [i for _, i in sorted(zip(np.where(a_est < 1, -a_est, np.inf), idx, strict=True)) if _ < np.inf]
+        lo = [i for _, i in sorted(zip(np.where(a_est > 1, a_est, np.inf), idx, strict=True)) if _ < np.inf]
+        for i in up[:n_refine] + lo[:n_refine]:
+            wc = _refine(lambda w: l_of_w(w).imag, grid[i], grid[i + 1])
+            lv = l_of_w(wc)
+            if lv.real < 0:
+                a = -lv.real
+                if a < 1 and 1 / a < gm_up:
+                    gm_up, w_gm = 1 / a, wc
+                elif a > 1:
+                    gm_lo = max(gm_lo, 1 / a)
     pm, w_pm = math.inf, math.nan
-    lm = np.log(np.abs(vals))
-    for i in np.nonzero(np.sign(lm[:-1]) * np.sign(lm[1:]) < 0)[0]:
-        wc = sopt.brentq(lambda w: math.log(abs(l_of_w(w))), grid[i], grid[i + 1], xtol=1e-14, rtol=1e-12)
-        ph = math.degrees(np.angle(l_of_w(wc)))  # in (-180, 180]
-        margin = 180.0 + ph if ph <= 0 else ph - 180.0
-        if abs(margin) < abs(pm):
-            pm, w_pm = margin, wc
+    lm = np.log(np.maximum(np.abs(vals), 1e-300))
+    idx = np.nonzero(np.sign(lm[:-1]) * np.sign(lm[1:]) < 0)[0]
+    if idx.size:
+        ph = np.degrees(np.angle(vals[idx]))
+        est = np.abs(np.where(ph <= 0, 180.0 + ph, ph - 180.0))
+        for i in idx[np.argsort(est)][:n_refine]:
+            wc = _refine(lambda w: math.log(abs(l_of_w(w))), grid[i], grid[i + 1])
+            phw = math.degrees(np.angle(l_of_w(wc)))  # in (-180, 180]
+            margin = 180.0 + phw if phw <= 0 else phw - 180.0
+            if abs(margin) < abs(pm):
+                pm, w_pm = margin, wc
     return gm_up, gm_lo, w_gm, pm, w_pm
 
 
@@ -456,6 +485,7 @@ def loop_margins(G: Any, K: Any, side: str = "input") -> tuple[LoopMargin, ...]:
     Ssys = sens.S_input if side == "input" else sens.S
     A, B, C, D, _ = ss_data(Ssys)
     grid = _freq_grid(A)
+    resp = _freqresp(A, B, C, D, grid)
     out = []
     for i, name in enumerate(Ssys.input_labels):
         b, c, d = B[:, i], C[i], D[i, i]
@@ -464,7 +494,7 @@ def loop_margins(G: Any, K: Any, side: str = "input") -> tuple[LoopMargin, ...]:
             sii = _siso_response(A, b, c, d, w)
             return 1.0 / sii - 1.0  # 1 / (1 + l_i) = S_ii
 
-        gm_up, gm_lo, w_gm, pm, w_pm = _classical(l_of_w, grid)
+        gm_up, gm_lo, w_gm, pm, w_pm = _classical(l_of_w, grid, 1.0 / resp[:, i, i] - 1.0)
         # disk margin: alpha = 1 / ||S_ii - 1/2||_inf
         nr = hinfnorm(control.StateSpace(A, b.reshape(-1, 1), c.reshape(1, -1), np.array([[d - 0.5]])))
         alpha = 1.0 / nr.value if nr.value > 0 else math.inf

@@ -23,6 +23,7 @@ product is ``G_s = W2 G W1`` in operator order, which is what is implemented.
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -299,33 +300,92 @@ def _max_ari_solution(Abar: np.ndarray, B: np.ndarray, Q: np.ndarray, S: np.ndar
     The stabilising solution of the Riccati equation is the maximal element of the set of solutions of
     the Riccati inequality (Willems 1971), which by a Schur complement is the LMI
     ``[[Abar'X + X Abar + Q, X B], [B'X, S]] >= 0``; for every feasible ``X``, ``X <= X_+``, so the
-    maximiser of ``trace(X)`` is ``X_+``. Solved by cvxpy + Clarabel after diagonal balancing of Abar.
+    maximiser of ``trace(X)`` is ``X_+``. Solved by cvxpy + Clarabel; attempts in order: given
+    coordinates at tight tolerances (1e-9), Clarabel's defaults, then diagonal balancing of Abar (which
+    helps badly scaled realisations but can hurt orthonormal ones). The first "optimal" answer is taken;
+    otherwise the first "optimal_inaccurate" one (its status is reported).
     """
     n, m = B.shape
-    _, (scale, _perm) = sla.matrix_balance(Abar, permute=False, separate=True)
-    # x = T xb with T = diag(scale): Ab = T^-1 A T, Bb = T^-1 B, Qb = T Q T, X = T^-1 Xb T^-1
-    Ab = (Abar * scale[None, :]) / scale[:, None]
-    Bb = B / scale[:, None]
-    Qb = Q * scale[:, None] * scale[None, :]
-    qs = max(1.0, float(np.max(np.abs(Qb))))
-    Xv = cp.Variable((n, n), symmetric=True)
-    top = Ab.T @ Xv + Xv @ Ab + Qb / qs
-    M = cp.bmat([[top, Xv @ Bb], [Bb.T @ Xv, S / qs]])
-    prob = cp.Problem(cp.Maximize(cp.trace(Xv)), [0.5 * (M + M.T) >> 0])
-    try:
-        prob.solve(solver=cp.CLARABEL, tol_gap_abs=1e-9, tol_gap_rel=1e-9, tol_feas=1e-9,
-                   max_iter=500)
-    except cp.error.SolverError as exc:
-        raise SolverError(f"ncfsyn(method='lmi'): Clarabel failed on the Riccati-inequality LMI ({exc})",
-                          status="error") from exc
-    status = prob.status
-    if status not in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE) or Xv.value is None:
-        raise SolverError("ncfsyn(method='lmi'): the Riccati-inequality LMI was not solved; the shaped plant "
-                          "must be stabilisable and detectable", status=str(status))
-    Xb = qs * np.asarray(Xv.value)
-    X = Xb / scale[:, None] / scale[None, :]
-    iters = prob.solver_stats.num_iters if prob.solver_stats is not None else None
-    return 0.5 * (X + X.T), {"status": str(status), "iterations": iters}
+    _, (bal, _perm) = sla.matrix_balance(Abar, permute=False, separate=True)
+    attempts = [(np.ones(n), {"tol_gap_abs": 1e-9, "tol_gap_rel": 1e-9, "tol_feas": 1e-9, "max_iter": 500}),
+                (np.ones(n), {}), (bal, {})]
+    fallback = None
+    log = []
+    for scale, opts in attempts:
+        # x = T xb with T = diag(scale): Ab = T^-1 A T, Bb = T^-1 B, Qb = T Q T, X = T^-1 Xb T^-1
+        Ab = (Abar * scale[None, :]) / scale[:, None]
+        Bb = B / scale[:, None]
+        Qb = Q * scale[:, None] * scale[None, :]
+        qs = max(1.0, float(np.max(np.abs(Qb))))
+        Xv = cp.Variable((n, n), symmetric=True)
+        top = Ab.T @ Xv + Xv @ Ab + Qb / qs
+        M = cp.bmat([[top, Xv @ Bb], [Bb.T @ Xv, S / qs]])
+        prob = cp.Problem(cp.Maximize(cp.trace(Xv)), [0.5 * (M + M.T) >> 0])
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", UserWarning)  # "solution may be inaccurate": status kept
+                prob.solve(solver=cp.CLARABEL, **opts)
+        except cp.error.SolverError:
+            log.append("error")
+            continue
+        log.append(str(prob.status))
+        if Xv.value is None or prob.status not in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE):
+            continue
+        X = qs * np.asarray(Xv.value) / scale[:, None] / scale[None, :]
+        iters = prob.solver_stats.num_iters if prob.solver_stats is not None else None
+        res = (0.5 * (X + X.T), {"status": str(prob.status), "iterations": iters, "attempts": list(log)})
+        if prob.status == cp.OPTIMAL:
+            return res
+        fallback = fallback or res
+    if fallback is not None:
+        return fallback
+    raise SolverError("ncfsyn(method='lmi'): Clarabel did not solve the Riccati-inequality LMI in any of "
+                      f"{len(attempts)} attempts ({', '.join(log)}); use method='riccati'",
+                      status=log[-1] if log else "error")
+
+
+def _krylov_basis(A: np.ndarray, B: np.ndarray, rtol: float = 1e-9) -> np.ndarray:
+    """Orthonormal basis (n, r) of the controllable subspace ``span{B, AB, A^2 B, ...}`` (block Arnoldi)."""
+    n = A.shape[0]
+    tol = rtol * max(1.0, np.linalg.norm(A, 2), np.linalg.norm(B, 2))
+    V = np.zeros((n, 0))
+    W = B
+    while V.shape[1] < n and W.size:
+        for _ in range(2):  # re-orthogonalise
+            W = W - V @ (V.T @ W)
+        U, sv, _ = np.linalg.svd(W, full_matrices=False)
+        r = int(np.sum(sv > tol))
+        if r == 0:
+            break
+        V = np.hstack([V, U[:, :r]])
+        W = A @ U[:, :r]
+    return V
+
+
+def _reduced_ari(Abar, B, Q, S, Cq, what: str):
+    """Maximal ARI solution computed on the observable subspace of ``(Cq, Abar)`` and mapped back.
+
+    In coordinates ``[V_o, V_n]`` (``V_n`` spanning the unobservable subspace, which is Abar-invariant)
+    the stabilising solution is ``[[X_o, 0], [0, 0]]`` provided the unobservable modes are stable; the
+    full-space LMI would have a singular optimum (no strict complementarity), which interior-point
+    solvers converge to slowly or not at all.
+    """
+    n = Abar.shape[0]
+    Vo = _krylov_basis(Abar.T, Cq.T)
+    r = Vo.shape[1]
+    if r < n:
+        Vn = sla.null_space(Vo.T)
+        An = Vn.T @ Abar @ Vn
+        if not is_stable(An):
+            raise SynthesisError(
+                f"the shaped plant W2 G W1 has no normalised coprime factorisation: it is not {what} "
+                "(a mode on or right of the imaginary axis cannot be seen); use a minimal realisation"
+            )
+    if r == 0:
+        return np.zeros((n, n)), {"status": "trivial", "iterations": 0, "reduced_order": 0}
+    Xo, info = _max_ari_solution(Vo.T @ Abar @ Vo, Vo.T @ B, Vo.T @ Q @ Vo, S)
+    info["reduced_order"] = r
+    return Vo @ Xo @ Vo.T, info
 
 
 def _ncf_lmi(A, B, C, D) -> tuple[np.ndarray, np.ndarray, dict]:
@@ -333,8 +393,9 @@ def _ncf_lmi(A, B, C, D) -> tuple[np.ndarray, np.ndarray, dict]:
     S = np.eye(m) + D.T @ D
     R = np.eye(p) + D @ D.T
     Abar = A - B @ np.linalg.solve(S, D.T @ C)
-    X, ix = _max_ari_solution(Abar, B, C.T @ np.linalg.solve(R, C), S)
-    Z, iz = _max_ari_solution(Abar.T, C.T, B @ np.linalg.solve(S, B.T), R)
+    # X: observable part of (C, Abar); Z: controllable part of (Abar, B) (the dual problem)
+    X, ix = _reduced_ari(Abar, B, C.T @ np.linalg.solve(R, C), S, C, "detectable")
+    Z, iz = _reduced_ari(Abar.T, C.T, B @ np.linalg.solve(S, B.T), R, B.T, "stabilisable")
     return X, Z, {"lmi_X": ix, "lmi_Z": iz}
 
 
