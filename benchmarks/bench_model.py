@@ -17,7 +17,7 @@ that no term vanishes) it measures, in the same run:
 
 and prints ratios ``numpy FD / eval`` (targets: build for N = 8 < 50 ms; one low-overhead evaluation
 < 2 us and >= 1000x the numpy differences). Timings are medians; the machine may be shared, so compare
-the ratios (all columns are measured in the same run).
+the ratios (all columns are measured in the same run); the compiled path also shows the best run.
 """
 
 from __future__ import annotations
@@ -39,15 +39,15 @@ from mheli_sym.compiled import FastCall, compile_functions  # noqa: E402
 from mheli_sym.model import UniversalModel  # noqa: E402
 
 
-def median_time(fn, repeat: int, number: int) -> float:
-    """Median over ``repeat`` runs of the mean time of ``number`` calls [s]."""
+def median_time(fn, repeat: int, number: int, best: bool = False):
+    """Median over ``repeat`` runs of the mean time of ``number`` calls [s]; with ``best`` also the min."""
     times = []
     for _ in range(repeat):
         t0 = time.perf_counter()
         for _ in range(number):
             fn()
         times.append((time.perf_counter() - t0) / number)
-    return statistics.median(times)
+    return (statistics.median(times), min(times)) if best else statistics.median(times)
 
 
 def airframe(n: int):
@@ -86,7 +86,7 @@ def bench(n: int, quick: bool) -> dict[str, float]:
     fast = FastCall(lib["jacobian"])
     for dst, a in zip(fast.inputs, args, strict=True):
         dst[...] = a
-    compiled_eval = median_time(fast, rep, 20000 if quick else 200000)
+    compiled_eval, compiled_best = median_time(fast, rep, 20000 if quick else 100000, best=True)
     ncols = [ns, n, 6]
     for o, ref, k in zip(fast.outputs, model.jacobian(x, U, d), ncols, strict=True):
         assert np.allclose(o.reshape(k, ns).T, np.asarray(ref), rtol=1e-13, atol=1e-13 * abs(np.asarray(ref)).max()), \
@@ -96,7 +96,7 @@ def bench(n: int, quick: bool) -> dict[str, float]:
     a_fd = numpy_jacobian_fd(af, x, U, d)[0]
     err = float(np.max(np.abs(a_ref - a_fd) / np.maximum(np.abs(a_fd).max(axis=0), 1.0)))
     return {"n": n, "build": build, "jac_fn": jac_fn, "call": call, "buffer": buffer_eval, "fd": fd,
-            "err": err, "ops": model.jacobian.n_instructions(), "compiled": compiled_eval,
+            "err": err, "ops": model.jacobian.n_instructions(), "compiled": compiled_eval, "compiled_best": compiled_best,
             "interpreted": lib.info.interpreted, "compile_s": lib.info.compile_seconds}
 
 
@@ -108,13 +108,13 @@ def main(argv: list[str] | None = None) -> int:
     rows = [bench(n, args.quick) for n in (4, 6, 8, 12)]
     print(f"load average (1 min) before/after: {load0:.1f} / {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
     head = (f"{'N':>3} {'build [ms]':>11} {'jac fn [ms]':>12} {'eval call [us]':>15} {'eval buffer [us]':>17} "
-            f"{'compiled buffer [us]':>21} {'numpy FD [us]':>14} {'FD/call':>8} {'FD/buffer':>10} {'FD/compiled':>12} "
+            f"{'compiled buffer [us]':>21} {'(best)':>7} {'numpy FD [us]':>14} {'FD/call':>8} {'FD/buffer':>10} {'FD/compiled':>12} "
             f"{'SX ops':>7} {'rel err vs FD':>14}")
     print(head)
     print("-" * len(head))
     for r in rows:
         print(f"{r['n']:>3} {r['build'] * 1e3:>11.2f} {r['jac_fn'] * 1e3:>12.2f} {r['call'] * 1e6:>15.2f} "
-              f"{r['buffer'] * 1e6:>17.3f} {r['compiled'] * 1e6:>21.3f} {r['fd'] * 1e6:>14.1f} "
+              f"{r['buffer'] * 1e6:>17.3f} {r['compiled'] * 1e6:>21.3f} {r['compiled_best'] * 1e6:>7.3f} {r['fd'] * 1e6:>14.1f} "
               f"{r['fd'] / r['call']:>8.0f} {r['fd'] / r['buffer']:>10.0f} {r['fd'] / r['compiled']:>12.0f} "
               f"{r['ops']:>7d} {r['err']:>14.1e}")
     print("compile time of first runs [s]: " + ", ".join(
@@ -123,7 +123,7 @@ def main(argv: list[str] | None = None) -> int:
     r8 = next(r for r in rows if r["n"] == 8)
     print(f"\ntargets: build N=8 {r8['build'] * 1e3:.1f} ms (< 50: {'ok' if r8['build'] < 0.05 else 'MISSED'}); "
           f"compiled buffer eval N=8 {r8['compiled'] * 1e6:.2f} us (< 2: {'ok' if r8['compiled'] < 2e-6 else 'MISSED'}; "
-          f"interpreted buffer {r8['buffer'] * 1e6:.1f} us); FD/compiled N=8 {r8['fd'] / r8['compiled']:.0f}x "
+          f"best of runs {r8['compiled_best'] * 1e6:.2f} us; interpreted buffer {r8['buffer'] * 1e6:.1f} us); FD/compiled N=8 {r8['fd'] / r8['compiled']:.0f}x "
           f"(>= 1000: {'ok' if r8['fd'] / r8['compiled'] >= 1000 else 'MISSED'})")
     return 0
 

@@ -126,55 +126,63 @@ def _inv3(m: Any) -> Any:
     return adj / det
 
 
+def _dm(matrix: np.ndarray) -> ca.DM:
+    """Constant matrix with exact zeros removed (sparse products skip them)."""
+    return ca.sparsify(ca.DM(np.asarray(matrix, dtype=float)))
+
+
 def _rhs(af: Airframe, x: ca.SX, U: ca.SX, d: ca.SX, p: Any) -> ca.SX:
     """Right-hand side f(x, U, d; p) (see module docstring). ``p`` numeric (baked) or an SX vector."""
     n = af.n_rotors
     numeric = isinstance(p, np.ndarray)
-    k = {name: p[j] for j, name in enumerate(parameter_names(n))}
-    pos, axes, spins = af.positions, af.axes, af.spins
+    index = {name: j for j, name in enumerate(parameter_names(n))}
+
+    def scalar(name: str) -> Any:
+        return float(p[index[name]]) if numeric else p[index[name]]
+
+    def per_rotor(key: str) -> Any:  # (N, 1)
+        j = index[f"{key}_1"]
+        return ca.DM(p[j:j + n]) if numeric else p[j:j + n]
+
+    axes = af.axes
     v = x[3:6]
     phi, theta, psi = x[6], x[7], x[8]
     omega = x[9:12]
     w = x[12:12 + n]
-    # eq. (7): thrust and reaction torque per rotor
-    thrust = [k[f"K_T_{i + 1}"] * w[i] ** 2 for i in range(n)]
-    torque = [k[f"C_Q_{i + 1}"] * w[i] ** 2 for i in range(n)]
-    force = [0, 0, 0]
-    moment = [0, 0, 0]
-    arm = np.cross(pos, axes)  # (N, 3) moment arm r_i x a_i per newton
-    for i in range(n):
-        for j in range(3):
-            if axes[i, j] != 0.0:  # eq. (4), 6xN effectiveness: force per newton along the axis
-                force[j] = force[j] + float(axes[i, j]) * thrust[i]
-                moment[j] = moment[j] - float(spins[i] * axes[i, j]) * torque[i]  # eq. (5), opposes spin
-            if arm[i, j] != 0.0:
-                moment[j] = moment[j] + float(arm[i, j]) * thrust[i]
-    lift = ca.vertcat(*force)
-    tau = ca.vertcat(*moment)
+    # eq. (7): thrust T_i = K_T,i w_i^2 and reaction torque magnitude Q_i = C_Q,i w_i^2
+    w2 = w ** 2
+    thrust = per_rotor("K_T") * w2
+    torque = per_rotor("C_Q") * w2
+    # eq. (4) with the 6xN effectiveness: body force sum_i a_i T_i (lateral for tilted axes)
+    lift = ca.mtimes(_dm(axes.T), thrust)
+    # eq. (5) in geometry form: sum_i (r_i x a_i) T_i - dir_i Q_i a_i (the reaction opposes the spin)
+    tau = ca.mtimes(_dm(np.cross(af.positions, axes).T), thrust) - ca.mtimes(_dm((af.spins[:, None] * axes).T),
+                                                                              torque)
     rot = rotation_ned_to_body(phi, theta, psi, lib=ca)  # R of eq. (2): NED -> body
-    # eq. (6): drag opposes the air-relative body velocity
+    # eq. (6): drag opposes the air-relative body velocity, lambda - lambda_w = R (v - wind)
     rel = ca.mtimes(rot, v - d[3:6])
-    kd = [k["K_Dx"], k["K_Dy"], k["K_Dz"]]
-    drag = ca.vertcat(*[(-kd[j] * rel[j] * ca.fabs(rel[j])) if (not numeric or kd[j] != 0.0) else 0
-                        for j in range(3)])
+    if numeric:
+        drag = -_dm(np.asarray(af.drag, dtype=float)) * (rel * ca.fabs(rel))
+    else:
+        drag = -ca.vertcat(scalar("K_Dx"), scalar("K_Dy"), scalar("K_Dz")) * (rel * ca.fabs(rel))
     # eq. (3), translation: m v_dot = R^T (L + D) + m g e_z
-    acc = ca.mtimes(rot.T, lift + drag) / k["mass"] + ca.vertcat(0, 0, k["gravity"])
+    acc = ca.mtimes(rot.T, lift + drag) / scalar("mass") + ca.vertcat(0, 0, scalar("gravity"))
     # eq. (2): eta_dot = R_hat^-1 Omega
     eta_dot = ca.mtimes(euler_rate_matrix_inverse(phi, theta, lib=ca), omega)
     # eq. (3), rotation: I Omega_dot + Omega x I Omega = tau, then Omega_dot += Delta (section 5)
     if numeric:
         inertia = np.asarray(af.inertia, dtype=float)
         inertia = 0.5 * (inertia + inertia.T)
-        i_mat = ca.sparsify(ca.DM(inertia))
-        i_inv = ca.sparsify(ca.DM(np.linalg.inv(inertia)))
+        i_mat, i_inv = _dm(inertia), _dm(np.linalg.inv(inertia))
     else:
+        k = {name: scalar(name) for name in _GROUPS["inertia"]}
         i_mat = ca.vertcat(ca.horzcat(k["Ixx"], k["Ixy"], k["Ixz"]),
                            ca.horzcat(k["Ixy"], k["Iyy"], k["Iyz"]),
                            ca.horzcat(k["Ixz"], k["Iyz"], k["Izz"]))
         i_inv = _inv3(i_mat)
     omega_dot = ca.mtimes(i_inv, tau - ca.cross(omega, ca.mtimes(i_mat, omega))) + d[0:3]
     # eq. (8), first-order motor: w_dot = (motor_gain U - w) / tau_m
-    w_dot = ca.vertcat(*[(k[f"motor_gain_{i + 1}"] * U[i] - w[i]) / k[f"tau_m_{i + 1}"] for i in range(n)])
+    w_dot = (per_rotor("motor_gain") * U - w) / per_rotor("tau_m")
     return ca.vertcat(v, acc, eta_dot, omega_dot, w_dot)
 
 
