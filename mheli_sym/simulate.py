@@ -29,6 +29,7 @@ from __future__ import annotations
 import contextlib
 import os
 import sys
+import time
 from collections.abc import Callable, Sequence
 from typing import Any
 
@@ -483,8 +484,6 @@ class ClosedLoop:
         -------
         BatchResult
         """
-        import time
-
         if self.python_callback:
             raise SimulationError("simulate_batch needs a compiled controller, not a Python callback")
         if store not in ("all", "final"):
@@ -497,70 +496,80 @@ class ClosedLoop:
                 raise SimulationError("give x0 (initial states) or op (operating point)")
             x0 = op.x
         x0 = np.atleast_2d(np.asarray(x0, dtype=float))
-        dist_list = disturbances if isinstance(disturbances, list | tuple) else None
-        P = np.atleast_2d(s._params(None) if parameters is None else np.asarray(parameters, dtype=float))
+        dist_list = list(disturbances) if isinstance(disturbances, list | tuple) else None
         if s.np_ == 0:
+            if parameters is not None:
+                raise SimulationError("parameters given but the simulator bakes them in; use "
+                                      "compile_simulator(model, dt, parameters=True)")
             P = np.zeros((1, 0))
+        else:
+            P = np.atleast_2d(s._params(None) if parameters is None else np.asarray(parameters, dtype=float))
+            for row in P:
+                s._params(row)
         sizes = {len(x0), len(dist_list) if dist_list is not None else 1, len(P)} - {1}
         if len(sizes) > 1:
             raise SimulationError(f"x0, disturbances and parameters give different run counts {sorted(sizes)}")
         B = sizes.pop() if sizes else 1
-        X0 = np.broadcast_to(x0, (B, s.n)) if x0.shape[1] == s.n else None
-        if X0 is None:
+        if x0.shape[1] != s.n:
             raise SimulationError(f"x0 rows must have {s.n} values, got shape {x0.shape}")
-        P = np.broadcast_to(P, (B, s.np_)).copy()
-        for b in range(B):
-            s._params(P[b]) if s.np_ else None
-        D = np.empty((B, S, s.nd))
-        for b in range(B):
-            D[b] = self._disturbance(dist_list[b] if dist_list is not None else disturbances, S)
-        NZ = np.empty((B, K_total, s.n))
-        for b in range(B):
-            NZ[b] = self._noise(noise, K_total, np.random.default_rng(None if seed is None else seed + b))
+        X0 = np.broadcast_to(x0, (B, s.n))
+        P = np.broadcast_to(P, (B, s.np_))
+        if dist_list is None:
+            D_all = np.broadcast_to(self._disturbance(disturbances, S), (B, S, s.nd))
+        else:
+            D_all = np.stack([self._disturbance(dd, S) for dd in dist_list])
         T = np.arange(K_total) * self.control_dt
         bl = max(1, min(int(block), B))
         Xall = np.empty((B, S + 1, s.n)) if store == "all" else None
         Uall = np.empty((B, S, s.nu)) if store == "all" else None
-        xfin = np.empty((B, s.n))
-        seconds = 0.0
-        fast, setter = self._batch_library(bl)
+        xfin = np.array(X0, dtype=float)
+        fast, setter, _ = self._batch_library(bl)
         if setter is not None:
             setter(max(1, int(threads)))
+        for fc in fast.values():
+            fc.inputs[4][...] = 0.0
+        seconds = 0.0
         for b0 in range(0, B, bl):
             idx = np.minimum(np.arange(b0, b0 + bl), B - 1)  # pad the last block with the last run
-            x, xc = X0[idx].copy(), np.broadcast_to(self.xc0, (bl, self.nc)).copy()
+            nb = min(bl, B - b0)
+            x, xc = X0[idx], np.broadcast_to(self.xc0, (bl, self.nc))
+            NZ = None if noise is None else np.stack([
+                self._noise(noise, K_total, np.random.default_rng(None if seed is None else seed + int(b)))
+                for b in idx])
             j = 0
             for K in _decompose(K_total):
                 fc = fast[K]
                 fc.inputs[0].reshape(bl, s.n)[:] = x
                 fc.inputs[1].reshape(bl, self.nc)[:] = xc
                 fc.inputs[2].reshape(bl, K)[:] = T[j:j + K]
-                fc.inputs[3].reshape(bl, K * M, s.nd)[:] = D[idx, j * M:(j + K) * M]
-                fc.inputs[4].reshape(bl, K, s.n)[:] = NZ[idx, j:j + K]
+                fc.inputs[3].reshape(bl, K * M, s.nd)[:] = D_all[idx, j * M:(j + K) * M]
+                if NZ is not None:
+                    fc.inputs[4].reshape(bl, K, s.n)[:] = NZ[:, j:j + K]
                 fc.inputs[5].reshape(bl, s.np_)[:] = P[idx]
                 fc.inputs[6][...] = s.dt
                 t0 = time.perf_counter()
                 fc()
                 seconds += time.perf_counter() - t0
                 Xo = fc.outputs[1].reshape(bl, K * M, s.n)
-                xc = fc.outputs[0].reshape(bl, K, self.nc)[:, -1]
+                xc = fc.outputs[0].reshape(bl, K, self.nc)[:, -1].copy()
                 x = Xo[:, -1].copy()
-                keep = slice(0, min(bl, B - b0))
                 if Xall is not None:
-                    Xall[b0:b0 + bl][keep, j * M + 1:(j + K) * M + 1] = Xo[keep]
-                    Uall[b0:b0 + bl][keep, j * M:(j + K) * M] = np.repeat(
-                        fc.outputs[3].reshape(bl, K, s.nu)[keep], M, axis=1)
+                    Xall[b0:b0 + nb, j * M + 1:(j + K) * M + 1] = Xo[:nb]
+                    Uall[b0:b0 + nb, j * M:(j + K) * M] = np.repeat(
+                        fc.outputs[3].reshape(bl, K, s.nu)[:nb], M, axis=1)
                 j += K
-            keep = slice(0, min(bl, B - b0))
-            xfin[b0:b0 + bl] = (x if K_total else X0[idx])[keep]
+            if NZ is not None:
+                for fc in fast.values():
+                    fc.inputs[4][...] = 0.0
+            xfin[b0:b0 + nb] = x[:nb] if K_total else X0[b0:b0 + nb]
             if Xall is not None:
-                Xall[b0:b0 + bl, 0] = X0[idx][keep]
+                Xall[b0:b0 + nb, 0] = X0[b0:b0 + nb]
         return BatchResult(t=np.arange(S + 1) * s.dt, x=Xall, x_final=xfin, U=Uall,
-                           d=D if store == "all" else None, parameters=P, state_names=s.state_names,
-                           input_names=s.input_names, disturbance_names=s.disturbance_names,
-                           seconds=seconds)
+                           d=D_all if store == "all" else None, parameters=np.array(P),
+                           state_names=s.state_names, input_names=s.input_names,
+                           disturbance_names=s.disturbance_names, seconds=seconds)
 
-    def _batch_library(self, bl: int) -> tuple[dict[int, FastCall], Any]:
+    def _batch_library(self, bl: int) -> tuple[dict[int, FastCall], Any, Any]:
         """Library of the chunk functions mapped over ``bl`` runs, parallel with OpenMP."""
         if bl not in self._maps:
             s = self.sim
@@ -581,7 +590,7 @@ class ClosedLoop:
 
                 setter = getattr(ctypes.CDLL(lib.info.path), f"{name}_set_threads")
                 setter.argtypes, setter.restype = [ctypes.c_int], ctypes.c_int
-            self._maps[bl] = ({K: FastCall(lib[f"bcl_{K}"]) for K in CHUNKS}, setter)
+            self._maps[bl] = ({K: FastCall(lib[f"bcl_{K}"]) for K in CHUNKS}, setter, lib.info)
         return self._maps[bl]
 
 
