@@ -33,6 +33,7 @@ import scipy.optimize as sopt
 
 from .certify import Certificate, bounded_real_certificate
 from .errors import InfeasibleError, SolverError, SynthesisError
+from .loopshaping import _as_lti
 from .norms import SigmaResponse, as_statespace, hinfnorm, is_stable, sigma, ss_data
 
 __all__ = ["LoopSensitivities", "CriterionResult", "LoopMargin", "LoopSigma", "loop_sensitivities",
@@ -232,15 +233,15 @@ def loop_sensitivities(G: Any, K: Any) -> LoopSensitivities:
     ----------
     G : control.StateSpace or control.TransferFunction
         Plant (p outputs, m inputs), continuous-time.
-    K : control.StateSpace or control.TransferFunction
-        Controller for negative feedback (p inputs, m outputs).
+    K : control.StateSpace, control.TransferFunction, number or (m, p) array
+        Controller for negative feedback (p inputs, m outputs); a number or array is a static gain.
 
     Returns
     -------
     LoopSensitivities
     """
-    Gss = as_statespace(G, "G")
-    Kss = as_statespace(K, "K")
+    Gss = _as_lti(G, "G")
+    Kss = _as_lti(K, "K")
     A, B, Yx, Yw, Ux, Uw, p, m = _loop_matrices(Gss, Kss)
     yn, un = list(Gss.output_labels), list(Gss.input_labels)
     Bo, Bi = B[:, :p], B[:, p:]

@@ -52,8 +52,8 @@ def test_sensitivities_are_the_negative_feedback_ones_of_eq11():
         np.testing.assert_allclose(sens.T_input(1j * w) + sens.S_input(1j * w), np.eye(2), atol=1e-10)
         np.testing.assert_allclose(sens.L(1j * w), g @ k, rtol=1e-9, atol=1e-12)
     # sign: an unstable plant 1/(s - 1) is stabilised by u = -2 y, not by u = +2 y
-    assert loop_sensitivities(1 / (s - 1), ct.ss([], [], [], [[2.0]])).stable
-    assert not loop_sensitivities(1 / (s - 1), ct.ss([], [], [], [[-2.0]])).stable
+    assert loop_sensitivities(1 / (s - 1), 2.0).stable
+    assert not loop_sensitivities(1 / (s - 1), -2.0).stable
 
 
 def test_eq18_value_peak_and_certificate():
