@@ -104,6 +104,24 @@ def test_ncfmargin_matlab_documentation_example():
     assert ncfmargin(p, 10).margin == pytest.approx(grid, rel=1e-4)
 
 
+def test_ncfmargin_with_feedthrough_against_pointwise_formula():
+    # b(G, K) = 1 / sup_w sigma_max([I; K](I + G K)^-1 [I, G]) evaluated pointwise on a grid
+    rng = np.random.default_rng(12)
+    G = _random_plant(rng, 3, 2, 2, with_d=True)
+    K = ncfsyn(G, factor=1.5).K
+    K = ct.ss(K.A, K.B, K.C, K.D + 0.05 * rng.normal(size=(2, 2)))  # a different, D != 0 controller
+    b = ncfmargin(G, K)
+    assert b.stable
+    w = np.logspace(-3, 3, 1500)
+    peaks = []
+    for wi in w:
+        g, k = G(1j * wi), K(1j * wi)
+        mid = np.linalg.inv(np.eye(2) + g @ k)
+        peaks.append(np.linalg.norm(np.vstack([np.eye(2), k]) @ mid @ np.hstack([np.eye(2), g]), 2))
+    assert b.margin <= 1 / max(peaks) + 1e-12
+    assert b.margin == pytest.approx(1 / max(peaks), rel=1e-3)
+
+
 @pytest.mark.slycot
 @pytest.mark.parametrize("seed", [0, 1])
 def test_gamma_min_matches_slycot_sb10ad_with_d(seed):
