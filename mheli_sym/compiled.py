@@ -1,7 +1,7 @@
 """Compile CasADi functions to a shared library, cache it by content hash, call it with low overhead.
 
 The generated C (CasADi's ``CodeGenerator``) is compiled with the system C compiler
-(``-O1 -fPIC -shared`` by default) into ``$MHELI_CACHE/<hash>.so`` (default cache: ``$XDG_CACHE_HOME``
+(``-O1`` by default, plus ``-fPIC -shared -fvisibility=hidden``) into ``$MHELI_CACHE/<hash>.so`` (default cache: ``$XDG_CACHE_HOME``
 or ``~/.cache``, sub-folder ``mheli-sym``). The hash covers the C source, the compiler path and the
 flags, so a second process (or a second run) with the same model finds the library and compiles
 nothing. Libraries are written under a unique temporary name and renamed atomically
@@ -40,7 +40,9 @@ from .errors import CodegenError
 DEFAULT_FLAGS: tuple[str, ...] = ("-O1",)
 """Optimisation flags used unless told otherwise (the issue's default, -O1)."""
 
-_BASE_FLAGS: tuple[str, ...] = ("-fPIC", "-shared")
+_BASE_FLAGS: tuple[str, ...] = ("-fPIC", "-shared", "-fvisibility=hidden", "-DGCC_HASCLASSVISIBILITY")
+"""Always added: a shared library exporting only the CasADi API symbols (CASADI_SYMBOL_EXPORT), so the
+helpers (casadi_sq, casadi_copy, ...) are local, called directly and inlinable (~10% faster)."""
 
 
 def cache_dir(path: str | os.PathLike[str] | None = None) -> Path:
@@ -189,7 +191,8 @@ def compile_functions(
     functions : the casadi.Function objects (distinct names); their dependencies are included.
     name : base name of the library (letters, digits, underscores).
     cc : compiler (see :func:`find_compiler`); ``False`` forces the interpreter.
-    flags : optimisation / extra flags, default ``("-O1",)``; ``-fPIC -shared`` are always added.
+    flags : optimisation / extra flags, default ``("-O1",)``; ``-fPIC -shared -fvisibility=hidden
+        -DGCC_HASCLASSVISIBILITY`` are always added.
     cache : cache folder (default :func:`cache_dir`).
     warn_stacklevel : stacklevel of the no-compiler warning, counted from this function's caller.
     extra_source : C code appended to the generated source (e.g. small helpers called by ctypes).
@@ -232,7 +235,7 @@ def compile_functions(
     source = generate_source(functions, name) + extra_source
     t_gen = time.perf_counter() - t0
     h = hashlib.sha256()
-    for part in (source, compiler, " ".join(flags), ca.__version__):
+    for part in (source, compiler, " ".join(flags + _BASE_FLAGS), ca.__version__):
         h.update(part.encode())
         h.update(b"\0")
     key = h.hexdigest()[:32]
