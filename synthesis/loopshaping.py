@@ -446,7 +446,8 @@ def ncfsyn(G: Any, W1: Any = None, W2: Any = None, factor: float = 1.1, method: 
     method : {"riccati", "lmi"}
         ``"riccati"``: X and Z from the algebraic Riccati equations (Hamiltonian/Schur method of scipy).
         ``"lmi"``: X and Z as the maximal solutions of the Riccati inequalities, solved as LMIs by cvxpy
-        + Clarabel (an independent numerical route to gamma_min).
+        + Clarabel on the observable (for X) and controllable (for Z) subspaces of the shaped plant
+        (an independent numerical route to gamma_min; about 1 s for a 20-state shaped plant).
 
     Returns
     -------
