@@ -17,6 +17,7 @@ from collections.abc import Sequence
 COMMAND_MODULES: tuple[str, ...] = (
     "mheli_sym.cli_model",
     "mheli_sym.cli_sim",
+    "mheli_sym.cli_synth",
     "mheli_sym.cli_paper",
 )
 

@@ -174,6 +174,7 @@ def certify_loop(
     *,
     point: str = "input",
     kind: str = "controller",
+    certify: bool = True,
 ) -> DesignCertificate:
     """Eqs. (18) and (20) for the negative-feedback loop ``y = G u``, ``u = -K y``.
 
@@ -192,6 +193,9 @@ def certify_loop(
         (``S = (I + G K)^-1``).
     kind : str
         Label stored in the result.
+    certify : bool
+        Build the bounded-real certificates (default). ``False`` computes the values only (no LMI);
+        the result is then never ``certified``.
 
     Returns
     -------
@@ -220,8 +224,11 @@ def certify_loop(
     certificates: dict[str, Any] = {}
     info: dict[str, Any] = {}
     for key, res in (("eq18", eq18), ("eq20", eq20)):
-        if res.passed:
+        if res.passed and certify:
             certificates[key], info[key] = _certificate_below_one(res.system, key)
+        elif res.passed:
+            certificates[key] = None
+            info[key] = {"error": "certificates not requested (certify=False)"}
         else:
             certificates[key] = None
             info[key] = {"error": f"{key} does not hold (value {res.value:.6g} >= 1 or unstable loop)"}
@@ -240,7 +247,7 @@ def _certificate_below_one(system: control.StateSpace, criterion: str) -> tuple[
     The weighted closed loops mix rotor-speed states (B entries ~1e5), slow weight poles (1e-4 rad/s) and
     uncontrollable rotor modes; the bounded-real LMI on the raw realisation stalls (Clarabel
     "AlmostSolved"). The square-root balanced truncation of :func:`synthesis.reduce.balred` removes the
-    numerically zero Hankel singular values (below 1e-9 of the largest, at least one state) and returns a
+    negligible Hankel singular values (below 1e-6 of the largest, at least one state) and returns a
     balanced ``G_r``; ``delta`` is the larger of Glover's bound (2 x the discarded values) and the achieved
     ``||G - G_r||_inf`` (:func:`synthesis.norms.hinfnorm`), times 1.001. Certifying
     ``||G_r||_inf < 1 - delta`` then proves ``||G||_inf < 1``. Falls back to the raw realisation.
@@ -255,7 +262,7 @@ def _certificate_below_one(system: control.StateSpace, criterion: str) -> tuple[
     if n > 1:
         try:
             hsv = np.asarray(balred(system, n).hankel_singular_values, dtype=float)
-            r = int(np.sum(hsv > 1e-9 * hsv[0])) if hsv.size else 0
+            r = int(np.sum(hsv > 1e-6 * hsv[0])) if hsv.size else 0
             r = max(1, min(r, n - 1))
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore", UserWarning)
@@ -289,6 +296,7 @@ def certify_design(
     rho: float = DEFAULT_RHO,
     *,
     point: str = "input",
+    certify: bool = True,
 ) -> DesignCertificate:
     """Section 5 criteria (eqs. 18 and 20) with certificates for a design.
 
@@ -296,7 +304,7 @@ def certify_design(
     ----------
     design : HinfDesign, DobDesign or any object with ``G`` (plant) and ``K`` (negative-feedback
         controller) StateSpace attributes (e.g. a controller loaded by the command line).
-    V_hf, V_lf, rho, point
+    V_hf, V_lf, rho, point, certify
         See :func:`certify_loop`; the defaults are documented in the module docstring.
 
     Returns
@@ -311,4 +319,5 @@ def certify_design(
             f"certify_design: design must have StateSpace attributes G (plant) and K (controller), got "
             f"{type(design).__name__}; pass the result of design_hinf() or design_dob()"
         )
-    return certify_loop(G, K, V_hf, V_lf, rho, point=point, kind=str(getattr(design, "kind", "controller")))
+    return certify_loop(G, K, V_hf, V_lf, rho, point=point, kind=str(getattr(design, "kind", "controller")),
+                        certify=certify)

@@ -346,7 +346,9 @@ def test_certify_fails_for_large_uncertainty(hinf):
 def test_certify_dob_and_the_output_point(dobd, hinf, hinf_cert):
     from mheli_sym.designs import certify_design
 
-    res = certify_design(dobd)
+    # values only: the DOB loop's two bounded-real LMIs (30+ states) take 10-30 s on this machine;
+    # they are exercised in benchmarks/bench_designs.py, the H-infinity certificates above
+    res = certify_design(dobd, certify=False)
     S, T = _input_loop(dobd.G, dobd.K)
     assert res.robust_stability.stable
     # eq. (18) against a dense frequency grid of python-control's T (a lower bound of the norm)
@@ -358,7 +360,9 @@ def test_certify_dob_and_the_output_point(dobd, hinf, hinf_cert):
                   * np.linalg.svd(resp, compute_uv=False)[:, 0])
     assert grid <= res.robust_stability.value * (1 + 1e-9)
     assert res.robust_stability.value <= grid * 1.01
-    assert res.certified  # the default DOB design passes eqs. (18) and (20) with the default weights
+    # the default DOB design satisfies eqs. (18) and (20) with the default weights
+    assert res.robust_stability.passed and res.mixed_sensitivity.passed
+    assert not res.certified and res.certificates == {"eq18": None, "eq20": None}
     # section 5 comparison: H-infinity has the larger robust-stability margin (smaller eq. 18 value)
     assert hinf_cert.robust_stability.value < res.robust_stability.value
     # at the plant output the 6x6 loop has rank 3: sigma_max(S) >= 1, eq. (20) cannot hold
