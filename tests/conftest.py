@@ -5,7 +5,11 @@ from __future__ import annotations
 import os
 import pathlib
 
-import matplotlib
+# Small dense problems: multithreaded BLAS only contends for the 2 cores (SB10AD went from 0.3 s to 7-20 s
+# under load with it). Set before numpy is first imported by a test module.
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+import matplotlib  # noqa: E402
 
 matplotlib.use("Agg")
 
