@@ -177,11 +177,13 @@ def is_stable(A: np.ndarray, dt: float = 0.0) -> bool:
 
 
 def _balance(A: np.ndarray, B: np.ndarray, C: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Diagonal similarity (power-of-two scaling, no permutation) balancing ``[[A, B], [C, 0]]``."""
+    """Diagonal similarity (power-of-two scaling of LAPACK ``dgebal``, no permutation) balancing ``A``."""
     n = A.shape[0]
     if n == 0:
         return A, B, C
-    _, (scale, _perm) = sla.matrix_balance(A, permute=False, separate=True)
+    _, _lo, _hi, scale, info = sla.lapack.dgebal(A, scale=1, permute=0)
+    if info != 0:  # pragma: no cover - dgebal only fails on invalid arguments
+        _, (scale, _perm) = sla.matrix_balance(A, permute=False, separate=True)
     # scale x -> T x with T = diag(scale): A -> T^-1 A T, B -> T^-1 B, C -> C T
     return (A * scale[None, :]) / scale[:, None], B / scale[:, None], C * scale[None, :]
 
@@ -226,78 +228,143 @@ class _Response:
                 self.CV = C @ V
                 self.VB = Vinv @ B
         self.vector = min(D.shape) == 1
-
-    def _smax(self, G: np.ndarray) -> np.ndarray:
-        if self.vector:
-            return np.sqrt(np.sum(np.abs(G) ** 2, axis=(1, 2)))
-        return np.linalg.svd(G, compute_uv=False)[:, 0]
+        self.eye = np.eye(self.n)
 
     def many(self, w: np.ndarray) -> np.ndarray:
+        """``sigma_max(G(j w_k))`` for each ``w_k`` (modal when possible)."""
         w = np.asarray(w, dtype=float)
-        if self.modal:
-            R = 1.0 / (1j * w[:, None] - self.lam[None, :])
-            G = (self.CV[None, :, :] * R[:, None, :]) @ self.VB + self.D
-            return self._smax(G)
-        return np.array([self.exact(float(wi)) for wi in w])
+        if not self.modal:
+            return np.array([self.exact(float(wi)) for wi in w])
+        R = 1.0 / (1j * w[:, None] - self.lam[None, :])
+        G = (self.CV[None, :, :] * R[:, None, :]) @ self.VB + self.D
+        if self.vector:
+            return np.sqrt(np.sum(G.real**2 + G.imag**2, axis=(1, 2)))
+        return np.linalg.svd(G, compute_uv=False)[:, 0]
+
+    def slope(self, w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``sigma_max`` and its derivative ``Re(u^H dG/dw v)`` at ``w`` (modal form only)."""
+        R = 1.0 / (1j * w[:, None] - self.lam[None, :])
+        CR = self.CV[None, :, :] * R[:, None, :]
+        G = CR @ self.VB + self.D
+        Gw = (CR * (-1j * R)[:, None, :]) @ self.VB  # dG/dw = -j C (jwI - A)^-2 B
+        U, S, Vh = np.linalg.svd(G)
+        u, v = U[:, :, 0], Vh[:, 0, :]
+        d = np.einsum("kp,kpm,km->k", u.conj(), Gw, v.conj()).real
+        return S[:, 0], d
 
     def exact(self, w: float) -> float:
+        """``sigma_max(G(j w))`` by a linear solve (``sigma_max(D)`` at infinity)."""
         if math.isinf(w):
             return float(np.linalg.norm(self.D, 2))
-        G = self.C @ np.linalg.solve(1j * w * np.eye(self.n) - self.A, self.B) + self.D
-        return float(np.linalg.norm(G, 2))
+        G = self.C @ np.linalg.solve(1j * w * self.eye - self.A, self.B) + self.D
+        if self.vector:
+            return float(np.sqrt(np.sum(G.real**2 + G.imag**2)))
+        return float(np.linalg.svd(G, compute_uv=False)[0])
 
 
-def _refine(resp: _Response, w0: float, a: float, b: float, rounds: int) -> float:
-    """Local maximisation of ``sigma_max`` on ``[a, b]`` (contains ``w0``) by grid zooming."""
-    best_w, best_g = w0, float(resp.many(np.array([w0]))[0])
-    for _ in range(rounds):
-        if not b > a:
+def _local_peaks(resp: _Response, w0: np.ndarray, width: np.ndarray, steps: int = 12) -> tuple[float, float]:
+    """Safeguarded secant iteration on ``d sigma_max / dw = 0`` from several starts at once.
+
+    Only accelerates the level-set iteration (which certifies the result): returns the best
+    ``(w, sigma_max)`` seen, so it never makes the lower bound worse.
+    """
+    w = np.maximum(np.asarray(w0, dtype=float), 0.0)
+    g, d = resp.slope(w)
+    k = int(np.argmax(g))
+    best_w, best_g = float(w[k]), float(g[k])
+    h = np.maximum(width, 1e-12 * np.maximum(w, 1.0))
+    keep = np.abs(d) * h > 1e-10 * g  # starts that are not yet stationary (e.g. a peak at w = 0)
+    if not np.any(keep):
+        return best_w, best_g
+    w, d, h = w[keep], d[keep], h[keep]
+    w_prev, d_prev = w, d
+    w = np.maximum(w + np.sign(d) * 0.1 * h, 0.0)
+    for _ in range(steps):
+        g, d = resp.slope(w)
+        k = int(np.argmax(g))
+        if g[k] > best_g:
+            best_w, best_g = float(w[k]), float(g[k])
+        dw = w - w_prev
+        dd = d - d_prev
+        with np.errstate(divide="ignore", invalid="ignore"):
+            step = np.where(dd * dw < 0, -d * dw / dd, np.sign(d) * 2.0 * np.abs(dw))
+        step = np.clip(np.nan_to_num(step), -4.0 * h, 4.0 * h)
+        w_prev, d_prev = w, d
+        w = np.maximum(w + step, 0.0)
+        # the value error is quadratic in the frequency error: (1e-6 * width)^2 is below tol
+        if np.all(np.abs(step) <= 1e-6 * h):
             break
-        grid = np.linspace(a, b, 9)
-        g = resp.many(grid)
-        i = int(np.argmax(g))
-        if g[i] > best_g:
-            best_w, best_g = float(grid[i]), float(g[i])
-        else:
-            i = int(np.argmin(np.abs(grid - best_w)))
-        a, b = float(grid[max(i - 1, 0)]), float(grid[min(i + 1, 8)])
-    return best_w
+    return best_w, best_g
+
+
+def _hamiltonian_factory(A, B, C, D):
+    """Return ``H(gamma)`` of eq. (3) of [1] (``gamma > sigma_max(D)``) with gamma-independent parts
+    precomputed through the SVD ``D = U diag(s) W'``::
+
+        R^-1 = W diag(1/(s^2 - gamma^2)) W',  S^-1 = U diag(1/(s^2 - gamma^2)) U'.
+    """
+    n = A.shape[0]
+    p, m = D.shape
+    H = np.empty((2 * n, 2 * n))
+    if not np.any(D):
+        BBt, CtC = B @ B.T, C.T @ C
+
+        def ham(gamma: float) -> np.ndarray:
+            H[:n, :n] = A
+            H[:n, n:] = BBt / gamma
+            H[n:, :n] = CtC / (-gamma)
+            H[n:, n:] = -A.T
+            return H
+
+        return ham
+    U, sv, Wt = np.linalg.svd(D)
+    s_m = np.zeros(m)
+    s_m[: len(sv)] = sv
+    s_p = np.zeros(p)
+    s_p[: len(sv)] = sv
+    Bw = B @ Wt.T  # B W
+    SC = (U.T @ C)  # U' C
+    DtC_w = s_m[:, None] * np.vstack([SC[: len(sv)], np.zeros((m - len(sv), n))]) if m > len(sv) else (
+        s_m[:, None] * SC[:m]
+    )  # W' D' C = diag(s) U' C (first m rows)
+
+    def ham(gamma: float) -> np.ndarray:
+        r = 1.0 / (s_m**2 - gamma**2)
+        q = 1.0 / (s_p**2 - gamma**2)
+        Br = Bw * r[None, :]
+        H11 = A - Br @ DtC_w
+        H[:n, :n] = H11
+        H[:n, n:] = -gamma * (Br @ Bw.T)
+        H[n:, :n] = gamma * ((SC.T * q[None, :]) @ SC)
+        H[n:, n:] = -H11.T
+        return H
+
+    return ham
 
 
 def _hamiltonian(A, B, C, D, gamma: float) -> np.ndarray:
     """Hamiltonian ``H(gamma)`` of eq. (3) of [1] (``gamma > sigma_max(D)``)."""
-    p, m = D.shape
-    if not np.any(D):
-        H11 = A
-        H12 = (B @ B.T) / gamma
-        H21 = -(C.T @ C) / gamma
-    else:
-        R = D.T @ D - gamma**2 * np.eye(m)
-        S = D @ D.T - gamma**2 * np.eye(p)
-        H11 = A - B @ np.linalg.solve(R, D.T @ C)
-        H12 = -gamma * (B @ np.linalg.solve(R, B.T))
-        H21 = gamma * (C.T @ np.linalg.solve(S, C))
-    return np.block([[H11, H12], [H21, -H11.T]])
+    return _hamiltonian_factory(A, B, C, D)(gamma).copy()
 
 
-def _imag_axis_frequencies(H: np.ndarray) -> np.ndarray:
+def _imag_axis_frequencies(H: np.ndarray, scale: float | None = None) -> np.ndarray:
     """Sorted non-negative frequencies ``w`` of eigenvalues ``j w`` of ``H`` (numerically on the axis).
 
     An eigenvalue counts as imaginary when ``|Re lambda| < 1e-6 * max(|lambda|, 1e-6 ||H||)``;
     the threshold is deliberately loose (spurious frequencies only add midpoint evaluations, while a
     missed crossing would stop the iteration early).
     """
+    if scale is None:
+        scale = float(np.abs(H).sum(axis=0).max())
     ev = np.linalg.eigvals(H)
-    scale = np.abs(H).sum(axis=0).max()
     tol = 1e-6 * np.maximum(np.abs(ev), 1e-6 * scale)
-    w = np.abs(ev.imag[np.abs(ev.real) < tol])
-    return np.unique(w)
+    return np.unique(np.abs(ev.imag[np.abs(ev.real) < tol]))
 
 
-# refine the peak locally (cheap vectorised evaluations) when the Hamiltonian is large enough that
+# refine peaks locally (cheap vectorised evaluations) when the Hamiltonian is large enough that
 # saving one of its eigenvalue problems pays for the evaluations
-_REFINE_MIN_STATES = 12
-_REFINE_ROUNDS = 6
+_REFINE_MIN_STATES = 40
+_REFINE_STARTS = 2
 
 
 def _hinf_level_set(A, B, C, D, tol: float, lam, V) -> tuple[float, float, float, float, int]:
@@ -313,23 +380,29 @@ def _hinf_level_set(A, B, C, D, tol: float, lam, V) -> tuple[float, float, float
     # Step 1 of [1]: initial lower bound from sigma_max(D), G(0) and the pole frequencies
     cands = np.unique(np.concatenate([[0.0], np.abs(lam), np.abs(lam.imag)]))
     g = resp.many(cands)
-    k = int(np.argmax(g))
-    w_peak = float(cands[k])
-    if refine and w_peak > 0:
-        # resonance near a pole: search [w - 4|Re lam|, w + 4|Re lam|] around the nearest pole
-        near = lam[np.argmin(np.abs(np.abs(lam) - w_peak))]
-        h = 4.0 * max(abs(near.real), 1e-9 * w_peak)
-        w_peak = _refine(resp, w_peak, max(w_peak - h, 0.0), w_peak + h, _REFINE_ROUNDS)
+    if refine:
+        top = np.argsort(g)[::-1][:_REFINE_STARTS]
+        w0 = cands[top]
+        # local resonance width: real part of the pole nearest to each start
+        near = np.argmin(np.abs(np.abs(lam)[None, :] - w0[:, None]), axis=1)
+        w_peak, _ = _local_peaks(resp, w0, np.abs(lam[near].real))
+    else:
+        w_peak = float(cands[int(np.argmax(g))])
     gamma_lb = resp.exact(w_peak)
     if sig_d >= gamma_lb:
         gamma_lb, w_peak = sig_d, math.inf
     if gamma_lb == 0.0:  # G == 0
         return 0.0, 0.0, 0.0, 0.0, 0
+    ham = _hamiltonian_factory(A, B, C, D)
+    scale = None
     iterations = 0
     while iterations < _MAX_ITERATIONS:
         gamma = (1.0 + 2.0 * tol) * gamma_lb  # Step 2 of [1]
         iterations += 1
-        w = _imag_axis_frequencies(_hamiltonian(A, B, C, D, gamma))
+        H = ham(gamma)
+        if scale is None:  # ||H||_1 at the first level (changes little with gamma)
+            scale = float(np.abs(H).sum(axis=0).max())
+        w = _imag_axis_frequencies(H, scale)
         if w.size == 0:  # Step 3: no imaginary eigenvalue -> gamma is an upper bound
             return gamma_lb, w_peak, gamma_lb, gamma, iterations
         # Step 4: midpoints of consecutive crossings, eq. (9) ([2]: the set {sigma_max > gamma} is a
@@ -338,8 +411,8 @@ def _hinf_level_set(A, B, C, D, tol: float, lam, V) -> tuple[float, float, float
         gm = resp.many(mids)
         k = int(np.argmax(gm))
         wk = float(mids[k])
-        if refine and w.size > 1:
-            wk = _refine(resp, wk, float(w[k]), float(w[k + 1]), _REFINE_ROUNDS)
+        if refine and w.size > 1 and gm[k] > gamma:  # progress: polish the new peak locally
+            wk, _ = _local_peaks(resp, np.array([wk]), np.array([0.25 * (w[k + 1] - w[k])]))
         gk = resp.exact(wk)
         if gk > gamma_lb:
             improved = gk > gamma
