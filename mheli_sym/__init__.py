@@ -31,6 +31,7 @@ _EXPORTS: dict[str, str] = {
     "UniversalModel": "model",
     "OperatingPoint": "trim",
     "LinearModel": "linearize",
+    "design_hinf": "designs", "design_dob": "designs", "certify_design": "designs",
 }
 
 __all__ = sorted(_EXPORTS)
