@@ -132,15 +132,15 @@ def linearize(um, op: OperatingPoint, model: str = "full", inputs: str | None = 
                          f"inputs, but model {um.airframe.name!r} has {um.n_states} and {um.n_rotors}: it "
                          "belongs to another airframe")
     a, b, bd = um.jacobians(op.x, op.U, op.d)
-    x0 = np.asarray(op.x, dtype=float)
+    x0 = np.array(op.x, dtype=float)
     if inputs == "virtual":
         b = b @ um.allocation
         in_names = list(um.virtual_input_names)
         u0 = np.linalg.lstsq(um.allocation, np.asarray(op.U, float), rcond=None)[0] if op.u is None \
-            else np.asarray(op.u, float)
+            else np.array(op.u, dtype=float)
     else:
         in_names = list(um.input_names)
-        u0 = np.asarray(op.U, dtype=float)
+        u0 = np.array(op.U, dtype=float)
     names = list(um.state_names)
     if model == "attitude":
         idx = [names.index(s) for s in ATTITUDE_STATES] + list(range(12, um.n_states))
@@ -154,6 +154,8 @@ def linearize(um, op: OperatingPoint, model: str = "full", inputs: str | None = 
     d = np.zeros((c.shape[0], b.shape[1]))
     sys = control.ss(a, b, c, d, states=names, inputs=in_names, outputs=out_names,
                      name=f"{um.airframe.name}_{model}_{op.kind}")
+    for arr in (bd, x0, u0):
+        arr.setflags(write=False)
     return LinearModel(ss=sys, Bd=bd, disturbance_names=tuple(um.disturbance_names), operating_point=op,
                        model=model, inputs=inputs, x0=x0, u0=u0)
 

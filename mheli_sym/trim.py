@@ -115,6 +115,12 @@ def _finite(value: Any, name: str, size: int | None = None) -> np.ndarray:
     return arr
 
 
+def _readonly(a: np.ndarray) -> np.ndarray:
+    out = np.array(a, dtype=float)
+    out.setflags(write=False)
+    return out
+
+
 def _scalar(value: Any, name: str) -> float:
     return float(_finite(value, name, 1)[0])
 
@@ -244,6 +250,7 @@ def _finish(model, kind: str, x: np.ndarray, U: np.ndarray, d: np.ndarray, messa
         "idle_rotors": [model.input_names[i] for i in np.flatnonzero(np.all(model.allocation == 0.0, axis=1))],
         **info,
     }
+    x, U, u, d = (_readonly(a) for a in (x, U, u, d))
     return OperatingPoint(kind=kind, x=x, U=U, u=u, d=d, residual=residual, residual_rotational=residual_rot,
                           status="converged", message=message, info=info)
 

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
-from reference_model import numpy_dynamics, ring_airframe
+from reference_model import numpy_dynamics, numpy_jacobian_fd, ring_airframe
 
 from mheli_sym.errors import MheliError, TrimError
 from mheli_sym.model import UniversalModel
@@ -166,3 +166,10 @@ def test_random_airframes_hover(af):
     assert np.max(np.abs(numpy_dynamics(af, op.x, op.U, op.d))) <= 1e-9
     assert total_thrust(af, op.x) == pytest.approx(af.mass * af.gravity, rel=1e-9)
     assert np.all(op.U > 0) and np.all(op.U <= 1)
+    with pytest.raises(ValueError):
+        op.x[0] = 1.0  # read-only arrays in a frozen result
+    # the exact linear model at the hover point matches central differences of the numpy model
+    lin = UniversalModel(af).linearize(op)
+    a_fd, b_fd, _ = numpy_jacobian_fd(af, op.x, op.U, op.d)
+    for got, ref in ((lin.A, a_fd), (lin.B, b_fd)):
+        assert np.max(np.abs(got - ref) / np.maximum(np.abs(ref).max(axis=0), 1.0)) <= 1e-6
