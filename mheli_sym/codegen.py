@@ -303,6 +303,7 @@ int main(int argc, char** argv) {{
   const char* jac_out[] = {{"A", "B", "Bd"}};
   const char* rk4_out[] = {{"x_next"}};
   const char* sim_out[] = {{"X"}};
+  (void)p;
   if (argc > 1) {{
     FILE* fh = fopen(argv[1], "r");
     if (!fh) {{ fprintf(stderr, "cannot open %s\n", argv[1]); return 2; }}
