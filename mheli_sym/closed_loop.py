@@ -137,10 +137,11 @@ def feedback_poles(G: control.StateSpace, controller: control.StateSpace) -> np.
                               f"{gin} -> {gout}: {exc}") from None
     Ag, Bg, Cg, Dg = (np.atleast_2d(np.asarray(M, dtype=float)) for M in (G.A, G.B, G.C, G.D))
     ng, nk = G.nstates, controller.nstates
+    nci, nco = controller.ninputs, controller.noutputs
     Ak = np.asarray(controller.A, dtype=float).reshape(nk, nk)
-    Bk = np.asarray(controller.B, dtype=float).reshape(nk, -1)[:, ci]
-    Ck = np.asarray(controller.C, dtype=float).reshape(-1, nk)[gi, :]
-    Dk = np.asarray(controller.D, dtype=float).reshape(controller.noutputs, -1)[np.ix_(gi, ci)]
+    Bk = np.asarray(controller.B, dtype=float).reshape(nk, nci)[:, ci]
+    Ck = np.asarray(controller.C, dtype=float).reshape(nco, nk)[gi, :]
+    Dk = np.asarray(controller.D, dtype=float).reshape(nco, nci)[np.ix_(gi, ci)]
     Bg, Cg, Dg = Bg.reshape(ng, -1), Cg.reshape(-1, ng), Dg.reshape(G.noutputs, G.ninputs)
     M = np.linalg.inv(np.eye(G.ninputs) - Dk @ Dg)   # u = Dk y + Ck xk, y = Cg x + Dg u
     ux, uk = M @ Dk @ Cg, M @ Ck

@@ -137,28 +137,37 @@ def sensitivity_comparison(omega: np.ndarray, designs: Mapping[str, tuple[np.nda
     return save(fig, path)
 
 
-def tracking(flights: Mapping[str, Mapping[str, Any]], path: str | Path, *, title: str = "") -> Path:
+def tracking(flights: Mapping[str, Mapping[str, Any]], path: str | Path, *, title: str = "",
+             error_bound: float = 5.0, tilt_bound: float = 1.2) -> Path:
     """Fig. 12: circle tracking (path, attitude, cross-track error) of several flights.
 
     Parameters
     ----------
     flights : label -> dict with ``t`` (K,), ``position`` (K, 3), ``reference`` (K, 3) NED [m],
         ``attitude`` (K, 3) phi theta psi [rad], ``error`` (K,) cross-track error [m].
+    error_bound, tilt_bound : a flight leaving these bounds [m, rad] is drawn up to that instant only.
     """
     plt = _plt()
-    fig, axes = plt.subplots(2, 2, figsize=(12, 8.5))
+    fig, axes = plt.subplots(2, 2, figsize=(12, 8.5), constrained_layout=True)
     ax_path, ax_err = axes[0]
     ax_phi, ax_theta = axes[1]
     first = True
     for label, f in flights.items():
         pos, ref = np.asarray(f["position"]), np.asarray(f["reference"])
+        att, t, err = np.asarray(f["attitude"]), np.asarray(f["t"]), np.asarray(f["error"])
+        # a lost flight is drawn up to the instant it leaves the bounds (tilt 1.2 rad or error 5 m)
+        lost = np.nonzero((np.max(np.abs(att[:, :2]), axis=1) > tilt_bound) | ~(err < error_bound))[0]
+        if lost.size:
+            k = int(lost[0]) + 1
+            pos, att, t, err = pos[:k], att[:k], t[:k], err[:k]
+            label = f"{label} (lost at t = {t[-1]:.1f} s)"
         if first:
             ax_path.plot(ref[:, 1], ref[:, 0], "k--", lw=1.0, label="reference")
             first = False
         ax_path.plot(pos[:, 1], pos[:, 0], lw=1.2, label=label)
-        ax_err.plot(f["t"], f["error"], lw=1.1, label=label)
-        ax_phi.plot(f["t"], np.degrees(np.asarray(f["attitude"])[:, 0]), lw=1.0, label=label)
-        ax_theta.plot(f["t"], np.degrees(np.asarray(f["attitude"])[:, 1]), lw=1.0, label=label)
+        ax_err.plot(t, err, lw=1.1, label=label)
+        ax_phi.plot(t, np.degrees(att[:, 0]), lw=1.0, label=label)
+        ax_theta.plot(t, np.degrees(att[:, 1]), lw=1.0, label=label)
     ax_path.set_xlabel("east [m]")
     ax_path.set_ylabel("north [m]")
     ax_path.set_aspect("equal", adjustable="datalim")

@@ -212,6 +212,14 @@ def _roll_loop(G: Any, K: Any, omega: np.ndarray) -> np.ndarray:
     return 1.0 / h - 1.0
 
 
+def _deviation(flight: Any, nominal: Any) -> dict[str, float]:
+    """RMS and max distance [m] between a disturbed flight and the nominal one (what the perturbation did)."""
+    d = np.linalg.norm(flight.x[:, :3] - nominal.x[:, :3], axis=1)
+    if not np.all(np.isfinite(d)):
+        return {"rms_deviation": math.inf, "max_deviation": math.inf}
+    return {"rms_deviation": float(np.sqrt(np.mean(d**2))), "max_deviation": float(np.max(d))}
+
+
 def _row(claim: str, paper: str, ours: str, holds: bool | None, note: str = "") -> dict[str, Any]:
     return {"claim": claim, "paper": paper, "ours": ours, "holds": holds, "note": note}
 
@@ -268,10 +276,13 @@ def claims(metrics: dict) -> tuple[dict, ...]:
         "asymptotic slope (set by the plant's double integration and one integral action); the DOB's S is "
         "lower by a constant factor, not steeper")))
     eh, ed = h["scenarios"]["sine"], d["scenarios"]["sine"]
+    better = bool(ed["rms_deviation"] < eh["rms_deviation"])
     rows.append(_row(
         "DOB rejects the continuous perturbation better", "Figs. 12(c, d): DOB reaches better rejection",
-        f"sine: RMS cross-track {eh['rms_error']:.3g} m (H-inf) vs {ed['rms_error']:.3g} m (DOB)",
-        bool(ed["rms_error"] < eh["rms_error"])))
+        f"sine: RMS deviation from the nominal flight {eh['rms_deviation']:.3g} m (H-inf) vs "
+        f"{ed['rms_deviation']:.3g} m (DOB); RMS cross-track {eh['rms_error']:.3g} vs {ed['rms_error']:.3g} m",
+        better, "rejection = what the perturbation changes (disturbed minus nominal flight); the raw "
+        "cross-track error also holds the nominal tracking error, larger for our DOB design"))
     ph, pd = h["scenarios"]["pulse"], d["scenarios"]["pulse"]
     both = bool(ph["bounded"] and pd["bounded"])
     rows.append(_row(
@@ -422,6 +433,7 @@ def run_paper(
             "controller_order": int(ctrl[n].nstates),
             "scenarios": {s: {"rms_error": f.metrics.rms_error, "max_error": f.metrics.max_error,
                               "bounded": f.metrics.bounded, "max_tilt": f.metrics.max_tilt,
+                              **_deviation(f, flights[n]["nominal"]),
                               "scenario": f.scenario} for s, f in flights[n].items()},
             "stable_region": sweeps[n].stable_region,
             "sweep": sweeps[n].to_dict(),

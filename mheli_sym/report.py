@@ -278,7 +278,7 @@ def paper_report(metrics: dict, claims: Sequence[dict]) -> Report:
         ("eq. (18) passed (< 1)", _f(h["robust_stability_passed"]), _f(d["robust_stability_passed"])),
         ("eq. (20) ||[V_hf T; rho V_lf S]||_inf", _f(h["mixed_sensitivity"]), _f(d["mixed_sensitivity"])),
         ("eq. (20) passed (< 1)", _f(h["mixed_sensitivity_passed"]), _f(d["mixed_sensitivity_passed"])),
-        ("both certified (LMI, re-verified)", _f(h["certified"]), _f(d["certified"])),
+        ("both criteria certified (LMI, re-verified in numpy)", _f(h["certified"]), _f(d["certified"])),
         ("sigma_max(S(j0.1))", _f(h["sigma_S_0.1"]), _f(d["sigma_S_0.1"])),
         ("sigma_max(S(j1))", _f(h["sigma_S_1"]), _f(d["sigma_S_1"])),
         ("sigma_max(T(j10))", _f(h["sigma_T_10"]), _f(d["sigma_T_10"])),
@@ -290,6 +290,10 @@ def paper_report(metrics: dict, claims: Sequence[dict]) -> Report:
         rows.append((f"{s}: RMS / max cross-track error [m]",
                      f"{_f(a['rms_error'], '.3g')} / {_f(a['max_error'], '.3g')}",
                      f"{_f(b['rms_error'], '.3g')} / {_f(b['max_error'], '.3g')}"))
+        if s != "nominal":
+            rows.append((f"{s}: RMS / max deviation from the nominal flight [m]",
+                         f"{_f(a['rms_deviation'], '.3g')} / {_f(a['max_deviation'], '.3g')}",
+                         f"{_f(b['rms_deviation'], '.3g')} / {_f(b['max_deviation'], '.3g')}"))
     rep.table(("quantity", "H-infinity", "LQG + DOB"), rows, "Both designs on the same airframe and loop")
     wd = list(h["stable_region"].keys())
     rep.table(("omega_d", *wd), [("H-infinity: largest bounded k_d", *[h["stable_region"][w] for w in wd]),
