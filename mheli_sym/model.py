@@ -26,7 +26,8 @@ Equations (eq. numbers of the paper)::
 ``dir_i = +1`` for CCW, -1 for CW: the reaction torque opposes the spin (PX4's ``-Cm*a*dir``).
 Thrust uses ``w^2`` as eq. (7) writes it, not ``w*|w|``: in the model's domain (U in [0, 1], first-order
 motors starting from w >= 0) rotor speeds never become negative, so both agree there, and ``w^2`` is
-analytic (no kink for AD or generated code). Gyroscopic rotor moments are neglected, as in the paper.
+analytic (no kink for AD or generated code). Gyroscopic rotor moments are neglected, as in the paper,
+unless ``UniversalModel(..., rotor_inertia=J_r)`` adds ``Omega x h`` with the rotor momentum h.
 """
 
 from __future__ import annotations
@@ -71,39 +72,42 @@ def input_names(n_rotors: int) -> tuple[str, ...]:
     return tuple(f"U{i + 1}" for i in range(n_rotors))
 
 
-def parameter_names(n_rotors: int) -> tuple[str, ...]:
+def parameter_names(n_rotors: int, gyroscopic: bool = False) -> tuple[str, ...]:
     """Names of the physical parameter vector ``p`` of :attr:`UniversalModel.dynamics_param`.
 
     ``mass`` [kg]; ``Ixx Iyy Izz Ixy Ixz Iyz`` entries of the inertia matrix [kg m^2] (``Ixy = I[0, 1]``,
     the matrix entry, not the product of inertia with its minus sign); ``K_Dx K_Dy K_Dz`` drag
     [N/(m/s)^2]; ``gravity`` [m/s^2]; then per rotor i = 1..N: ``K_T_i`` [N/(rad/s)^2], ``C_Q_i``
-    [N m/(rad/s)^2], ``tau_m_i`` [s], ``motor_gain_i`` [rad/s per unit command].
+    [N m/(rad/s)^2], ``tau_m_i`` [s], ``motor_gain_i`` [rad/s per unit command]; with ``gyroscopic``
+    also ``J_r_i`` [kg m^2], the rotor's moment of inertia about its axis.
     """
-    rotor = tuple(f"{k}_{i + 1}" for k in _ROTOR_PARAMETERS for i in range(n_rotors))
+    keys = _ROTOR_PARAMETERS + (("J_r",) if gyroscopic else ())
+    rotor = tuple(f"{k}_{i + 1}" for k in keys for i in range(n_rotors))
     return _BODY_PARAMETERS + rotor
 
 
-def _parameter_values(af: Airframe) -> np.ndarray:
+def _parameter_values(af: Airframe, rotor_inertia: np.ndarray | None = None) -> np.ndarray:
     i = np.asarray(af.inertia, dtype=float)
     body = [af.mass, i[0, 0], i[1, 1], i[2, 2], i[0, 1], i[0, 2], i[1, 2], *np.asarray(af.drag, float),
             af.gravity]
     rotor = np.concatenate([af.thrust_coefficients, af.torque_coefficients, af.motor_time_constants,
-                            af.motor_gains])
+                            af.motor_gains, *([] if rotor_inertia is None else [rotor_inertia])])
     return np.concatenate([np.asarray(body, dtype=float), rotor])
 
 
-def _expand_parameters(selection: Sequence[str], n_rotors: int) -> tuple[str, ...]:
+def _expand_parameters(selection: Sequence[str], n_rotors: int, gyroscopic: bool = False) -> tuple[str, ...]:
     """Expand group names (``K_T`` -> ``K_T_1 .. K_T_N``, ``inertia``, ``drag``) keeping order."""
     if isinstance(selection, str):
         raise MheliError(f"parameters must be a sequence of names, got the string {selection!r}; "
                          f"write parameters=({selection!r},)")
-    names = parameter_names(n_rotors)
-    valid = set(names) | set(_GROUPS) | set(_ROTOR_PARAMETERS)
+    names = parameter_names(n_rotors, gyroscopic)
+    rotor_keys = _ROTOR_PARAMETERS + (("J_r",) if gyroscopic else ())
+    valid = set(names) | set(_GROUPS) | set(rotor_keys)
     out: list[str] = []
     for item in selection:
         if item in _GROUPS:
             out.extend(_GROUPS[item])
-        elif item in _ROTOR_PARAMETERS:
+        elif item in rotor_keys:
             out.extend(f"{item}_{i + 1}" for i in range(n_rotors))
         elif item in names:
             out.append(item)
@@ -111,10 +115,21 @@ def _expand_parameters(selection: Sequence[str], n_rotors: int) -> tuple[str, ..
             close = difflib.get_close_matches(str(item), sorted(valid), n=1)
             hint = f" (did you mean {close[0]!r}?)" if close else ""
             raise MheliError(f"parameters: unknown physical parameter {item!r}{hint}; valid names are "
-                             f"{', '.join(sorted(set(_BODY_PARAMETERS) | set(_GROUPS) | set(_ROTOR_PARAMETERS)))}"
-                             f" and per-rotor K_T_i, C_Q_i, tau_m_i, motor_gain_i (i = 1..{n_rotors})")
+                             f"{', '.join(sorted(set(_BODY_PARAMETERS) | set(_GROUPS) | set(rotor_keys)))}"
+                             f" and per-rotor {', '.join(k + '_i' for k in rotor_keys)} (i = 1..{n_rotors})")
     seen: set[str] = set()
     return tuple(n for n in out if not (n in seen or seen.add(n)))
+
+
+def _rotor_inertia(value: Any, n: int) -> np.ndarray:
+    try:
+        arr = np.broadcast_to(np.asarray(value, dtype=float), (n,)).copy()
+    except (TypeError, ValueError):
+        raise MheliError(f"rotor_inertia must be one value or {n} values [kg m^2], got {value!r}") from None
+    if not np.all(np.isfinite(arr)) or np.any(arr < 0):
+        raise MheliError(f"rotor_inertia must be finite and >= 0 [kg m^2], got {arr.tolist()}")
+    arr.setflags(write=False)
+    return arr
 
 
 def _inv3(m: Any) -> Any:
@@ -131,11 +146,11 @@ def _dm(matrix: np.ndarray) -> ca.DM:
     return ca.sparsify(ca.DM(np.asarray(matrix, dtype=float)))
 
 
-def _rhs(af: Airframe, x: ca.SX, U: ca.SX, d: ca.SX, p: Any) -> ca.SX:
+def _rhs(af: Airframe, x: ca.SX, U: ca.SX, d: ca.SX, p: Any, gyroscopic: bool = False) -> ca.SX:
     """Right-hand side f(x, U, d; p) (see module docstring). ``p`` numeric (baked) or an SX vector."""
     n = af.n_rotors
     numeric = isinstance(p, np.ndarray)
-    index = {name: j for j, name in enumerate(parameter_names(n))}
+    index = {name: j for j, name in enumerate(parameter_names(n, gyroscopic))}
 
     def scalar(name: str) -> Any:
         return float(p[index[name]]) if numeric else p[index[name]]
@@ -180,7 +195,10 @@ def _rhs(af: Airframe, x: ca.SX, U: ca.SX, d: ca.SX, p: Any) -> ca.SX:
                            ca.horzcat(k["Ixy"], k["Iyy"], k["Iyz"]),
                            ca.horzcat(k["Ixz"], k["Iyz"], k["Izz"]))
         i_inv = _inv3(i_mat)
-    omega_dot = ca.mtimes(i_inv, tau - ca.cross(omega, ca.mtimes(i_mat, omega))) + d[0:3]
+    momentum = ca.mtimes(i_mat, omega)
+    if gyroscopic:  # option: rotor angular momentum h = sum_i J_r,i dir_i w_i a_i (CCW spins along a_i)
+        momentum = momentum + ca.mtimes(_dm((af.spins[:, None] * axes).T), per_rotor("J_r") * w)
+    omega_dot = ca.mtimes(i_inv, tau - ca.cross(omega, momentum)) + d[0:3]
     # eq. (8), first-order motor: w_dot = (motor_gain U - w) / tau_m
     w_dot = (per_rotor("motor_gain") * U - w) / per_rotor("tau_m")
     return ca.vertcat(v, acc, eta_dot, omega_dot, w_dot)
@@ -198,6 +216,12 @@ class UniversalModel:
         (see :func:`parameter_names`) or group: ``"mass"``, ``"inertia"``, ``"drag"``, ``"gravity"``,
         ``"K_T"`` (all ``K_T_i``), ``"C_Q"``, ``"tau_m"``, ``"motor_gain"``, or single entries such as
         ``"Ixx"`` or ``"K_T_3"``. Empty (default): all parameters.
+    rotor_inertia : float or (N,), optional
+        Rotor moment of inertia about its axis J_r [kg m^2]. None (default): gyroscopic rotor moments are
+        neglected, as in the paper (eq. 5). Given: the rotor angular momentum
+        ``h = sum_i J_r,i dir_i w_i a_i`` enters the rigid-body equation, ``I Omega_dot + Omega x (I Omega
+        + h) = tau`` (the reaction of the rotor acceleration, ``-h_dot``, stays neglected), and
+        ``J_r_1..J_r_N`` join the parameter vector.
 
     Attributes
     ----------
@@ -215,7 +239,8 @@ class UniversalModel:
         ``"sensitivity"``: ``(x, U, d, q) -> df/dq [(12+N) x n_q]``, exact (AD), dense.
     """
 
-    def __init__(self, airframe: Airframe, parameters: Sequence[str] = ()) -> None:
+    def __init__(self, airframe: Airframe, parameters: Sequence[str] = (), *,
+                 rotor_inertia: float | Sequence[float] | None = None) -> None:
         if not isinstance(airframe, Airframe):
             raise MheliError(f"UniversalModel: airframe must be a mheli_sym.Airframe, got "
                              f"{type(airframe).__name__}; build one with load_airframe(path) or "
@@ -228,10 +253,13 @@ class UniversalModel:
         self.input_names = input_names(n)
         self.virtual_input_names = VIRTUAL_INPUT_NAMES
         self.disturbance_names = DISTURBANCE_NAMES
-        self.parameter_names = parameter_names(n)
-        self.parameter_values = _parameter_values(airframe)
+        self.rotor_inertia = None if rotor_inertia is None else _rotor_inertia(rotor_inertia, n)
+        gyro = self.rotor_inertia is not None
+        self.gyroscopic = gyro
+        self.parameter_names = parameter_names(n, gyro)
+        self.parameter_values = _parameter_values(airframe, self.rotor_inertia)
         self.parameter_values.setflags(write=False)
-        self.selected_parameter_names = _expand_parameters(parameters, n) if parameters else \
+        self.selected_parameter_names = _expand_parameters(parameters, n, gyro) if parameters else \
             self.parameter_names
         self.allocation = np.array(airframe.allocation, dtype=float)
         self.allocation.setflags(write=False)
@@ -239,7 +267,7 @@ class UniversalModel:
         x = ca.SX.sym("x", self.n_states)
         U = ca.SX.sym("U", n)
         d = ca.SX.sym("d", 6)
-        f = _rhs(airframe, x, U, d, np.array(self.parameter_values))
+        f = _rhs(airframe, x, U, d, np.array(self.parameter_values), gyro)
         self._sym = (x, U, d, f)
         self.dynamics = ca.Function("dynamics", [x, U, d], [f], _IN, _OUT)
         jac = [ca.densify(ca.jacobian(f, v)) for v in (x, U, d)]
@@ -251,7 +279,7 @@ class UniversalModel:
         """``"dynamics_param"``: ``(x, U, d, p) -> x_dot``, ``p`` ordered as :attr:`parameter_names`."""
         x, U, d, _ = self._sym
         p = ca.SX.sym("p", len(self.parameter_names))
-        f_p = _rhs(self.airframe, x, U, d, p)
+        f_p = _rhs(self.airframe, x, U, d, p, self.gyroscopic)
         return ca.Function("dynamics_param", [x, U, d, p], [f_p], [*_IN, "p"], _OUT)
 
     @cached_property
@@ -267,7 +295,7 @@ class UniversalModel:
         """``"dynamics_selected"``: ``(x, U, d, q) -> x_dot``, ``q`` the selected parameters."""
         x, U, d, _ = self._sym
         p = ca.SX.sym("p", len(self.parameter_names))
-        f_p = _rhs(self.airframe, x, U, d, p)
+        f_p = _rhs(self.airframe, x, U, d, p, self.gyroscopic)
         index = [self.parameter_names.index(s) for s in self.selected_parameter_names]
         q = ca.SX.sym("q", len(index))
         p_sel = ca.vertcat(*[q[index.index(j)] if j in index else float(self.parameter_values[j])

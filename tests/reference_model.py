@@ -8,9 +8,11 @@ thrust/torque coefficients, motor time constant and gain).
 
 API (all arrays are 1-D numpy float arrays; N = number of rotors):
 
-- ``numpy_dynamics(airframe, x, U, d=None) -> x_dot``: state (12+N) ``x y z vx vy vz phi theta psi p q r
-  w1..wN``, motor commands U (N), disturbances d (6) ``dp dq dr wind_n wind_e wind_d``.
-- ``numpy_jacobian_fd(airframe, x, U, d=None, rel_step=1e-6) -> (A, B, Bd)`` central differences.
+- ``numpy_dynamics(airframe, x, U, d=None, rotor_inertia=None) -> x_dot``: state (12+N) ``x y z vx vy vz
+  phi theta psi p q r w1..wN``, motor commands U (N), disturbances d (6) ``dp dq dr wind_n wind_e
+  wind_d``; ``rotor_inertia`` (J_r [kg m^2], scalar or N) adds the gyroscopic term of the rotors.
+- ``numpy_jacobian_fd(airframe, x, U, d=None, rel_step=1e-6, rotor_inertia=None) -> (A, B, Bd)``
+  central differences.
 - ``rotation_ned_to_body(phi, theta, psi)``, ``body_rates_from_euler_rates(phi, theta)``: (3, 3).
 - ``hover_thrust_total(airframe) -> m g`` [N].
 """
@@ -51,7 +53,7 @@ def hover_thrust_total(airframe) -> float:
     return float(airframe.mass * airframe.gravity)
 
 
-def numpy_dynamics(airframe, x, U, d=None) -> np.ndarray:
+def numpy_dynamics(airframe, x, U, d=None, rotor_inertia=None) -> np.ndarray:
     """x_dot (12+N,) of the universal model (NED, FRD, first-order motors, T = K_T w^2)."""
     x = np.asarray(x, dtype=float)
     U = np.asarray(U, dtype=float)
@@ -65,6 +67,8 @@ def numpy_dynamics(airframe, x, U, d=None) -> np.ndarray:
 
     force = np.zeros(3)
     moment = np.zeros(3)
+    momentum = np.zeros(3)  # rotor angular momentum (only with rotor_inertia)
+    j_r = np.zeros(n) if rotor_inertia is None else np.broadcast_to(np.asarray(rotor_inertia, float), (n,))
     for i, rotor in enumerate(rotors):
         axis = np.asarray(rotor.axis, dtype=float)
         axis = axis / np.linalg.norm(axis)
@@ -74,6 +78,7 @@ def numpy_dynamics(airframe, x, U, d=None) -> np.ndarray:
         force += thrust * axis
         moment += np.cross(np.asarray(rotor.position, dtype=float), thrust * axis)
         moment += -spin * drag_torque * axis  # reaction torque opposes the spin
+        momentum += j_r[i] * w[i] * spin * axis  # right-hand rule: CCW seen from above spins along "up"
 
     rot = rotation_ned_to_body(phi, theta, psi)
     rel = rot @ (v - d[3:6])
@@ -83,7 +88,7 @@ def numpy_dynamics(airframe, x, U, d=None) -> np.ndarray:
     eta_dot = np.linalg.solve(body_rates_from_euler_rates(phi, theta), omega)
 
     inertia = np.asarray(airframe.inertia, dtype=float)
-    omega_dot = np.linalg.solve(inertia, moment - np.cross(omega, inertia @ omega)) + d[0:3]
+    omega_dot = np.linalg.solve(inertia, moment - np.cross(omega, inertia @ omega + momentum)) + d[0:3]
 
     w_dot = np.array([(r.motor_gain * U[i] - w[i]) / r.motor_time_constant for i, r in enumerate(rotors)])
     return np.concatenate([v, acc, eta_dot, omega_dot, w_dot])
@@ -100,14 +105,14 @@ def _central(fun, z: np.ndarray, rel_step: float) -> np.ndarray:
     return np.column_stack(cols)
 
 
-def numpy_jacobian_fd(airframe, x, U, d=None, rel_step: float = 1e-6):
+def numpy_jacobian_fd(airframe, x, U, d=None, rel_step: float = 1e-6, rotor_inertia=None):
     """Central-difference Jacobians (A, B, Bd) of :func:`numpy_dynamics`; step ``rel_step*max(1, |z|)``."""
     x = np.asarray(x, dtype=float)
     U = np.asarray(U, dtype=float)
     d = np.zeros(6) if d is None else np.asarray(d, dtype=float)
-    a = _central(lambda z: numpy_dynamics(airframe, z, U, d), x, rel_step)
-    b = _central(lambda z: numpy_dynamics(airframe, x, z, d), U, rel_step)
-    bd = _central(lambda z: numpy_dynamics(airframe, x, U, z), d, rel_step)
+    a = _central(lambda z: numpy_dynamics(airframe, z, U, d, rotor_inertia), x, rel_step)
+    b = _central(lambda z: numpy_dynamics(airframe, x, z, d, rotor_inertia), U, rel_step)
+    bd = _central(lambda z: numpy_dynamics(airframe, x, U, z, rotor_inertia), d, rel_step)
     return a, b, bd
 
 

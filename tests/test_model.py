@@ -311,3 +311,36 @@ def test_example_script_runs(capsys):
     assert "PBH test with motor inputs: controllable" in out
     assert "uncontrollable modes -50 (x2)" in out  # 6 rotors, 4 virtual inputs
     assert "3 states after minimal realisation" in out
+
+
+def test_gyroscopic_option_against_numpy_model():
+    af = tilted_airframe()
+    j_r = RNG.uniform(2e-5, 6e-5, af.n_rotors)
+    m = UniversalModel(af, rotor_inertia=j_r)
+    assert m.parameter_names[-6:] == tuple(f"J_r_{i}" for i in range(1, 7))
+    for _ in range(3):
+        x, U, d = random_state(af.n_rotors, RNG)
+        ref = numpy_dynamics(af, x, U, d, rotor_inertia=j_r)
+        np.testing.assert_allclose(m.f(x, U, d), ref, rtol=1e-12, atol=1e-12 * np.max(np.abs(ref)))
+        got_p = np.asarray(m.dynamics_param(x, U, d, m.parameter_values)).ravel()
+        np.testing.assert_allclose(got_p, ref, rtol=1e-12, atol=1e-12 * np.max(np.abs(ref)))
+        for a, b in zip(m.jacobians(x, U, d), numpy_jacobian_fd(af, x, U, d, rotor_inertia=j_r), strict=True):
+            assert max_rel_err(a, b) <= 1e-6
+    # first principles: X quad, equal speeds, roll rate p: h = sum J w dir a = 0 (balanced spins) -> no
+    # gyroscopic moment; speed up the CCW pair only: h = 2 J dw (up) and pitch acceleration p h / Iyy
+    quad = ring_airframe(4)
+    mq = UniversalModel(quad, rotor_inertia=3e-5)
+    w = np.array([600.0, 500.0, 600.0, 500.0])  # rotors 1, 3 CCW (spins +1, -1, +1, -1)
+    x = np.concatenate([np.zeros(9), [2.0, 0.0, 0.0], w])
+    base = UniversalModel(quad).f(x, np.full(4, 0.5))
+    h_up = 3e-5 * (600.0 + 600.0 - 500.0 - 500.0)  # along a = (0, 0, -1)
+    # -Omega x h with Omega = (p, 0, 0), h = (0, 0, -h_up): -(p e_x x -h_up e_z) = -p h_up e_y
+    expected_q_dot = -2.0 * h_up / quad.inertia[1, 1]
+    got = mq.f(x, np.full(4, 0.5))
+    assert got[10] - base[10] == pytest.approx(expected_q_dot, rel=1e-12)
+    with pytest.raises(MheliError, match="rotor_inertia must be finite and >= 0"):
+        UniversalModel(quad, rotor_inertia=-1.0)
+    with pytest.raises(MheliError, match="did you mean 'J_r'"):
+        UniversalModel(quad, parameters=("J_rr",), rotor_inertia=1e-5)
+    assert UniversalModel(quad, parameters=("J_r",), rotor_inertia=1e-5).selected_parameter_names == (
+        "J_r_1", "J_r_2", "J_r_3", "J_r_4")
