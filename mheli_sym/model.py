@@ -237,6 +237,23 @@ class UniversalModel:
         ``"dynamics_selected"``: ``(x, U, d, q) -> x_dot``, ``q`` the :attr:`selected_parameter_names`.
     sensitivity : casadi.Function
         ``"sensitivity"``: ``(x, U, d, q) -> df/dq [(12+N) x n_q]``, exact (AD), dense.
+
+    Examples
+    --------
+    >>> from mheli_sym import UniversalModel, load_airframe
+    >>> from mheli_sym.airframe import reference_airframe_path
+    >>> model = UniversalModel(load_airframe(reference_airframe_path()))
+    >>> model.dynamics
+    Function(dynamics:(x[16],U[4],d[6])->(x_dot[16]) SXFunction)
+    >>> op = model.trim_hover()
+    >>> round(float(op.U[0]), 4), op.residual < 1e-9
+    (0.6587, True)
+    >>> lin = model.linearize(op, model="attitude")
+    >>> lin.input_names, lin.output_names
+    (('uT', 'uphi', 'utheta', 'upsi'), ('phi', 'theta', 'psi', 'p', 'q', 'r'))
+    >>> roll = model.channel(model.trim_rate(p=2.0), input="uphi", output="phi", minimal=True)
+    >>> roll.nstates
+    3
     """
 
     def __init__(self, airframe: Airframe, parameters: Sequence[str] = (), *,

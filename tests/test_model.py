@@ -344,3 +344,12 @@ def test_gyroscopic_option_against_numpy_model():
         UniversalModel(quad, parameters=("J_rr",), rotor_inertia=1e-5)
     assert UniversalModel(quad, parameters=("J_r",), rotor_inertia=1e-5).selected_parameter_names == (
         "J_r_1", "J_r_2", "J_r_3", "J_r_4")
+
+
+def test_docstring_examples():
+    import doctest
+
+    import mheli_sym.model
+
+    result = doctest.testmod(mheli_sym.model, optionflags=doctest.NORMALIZE_WHITESPACE)
+    assert result.attempted >= 7 and result.failed == 0
