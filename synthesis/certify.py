@@ -21,6 +21,7 @@ from dataclasses import asdict, dataclass, field
 from typing import Any
 
 import numpy as np
+import scipy.linalg as sla
 
 from .errors import InfeasibleError, SolverError, SynthesisError
 from .lmi import LMI_KINDS, balancing_scaling, lmi_expression, lmi_matrix, solve_sdp
@@ -411,6 +412,7 @@ def bounded_real_certificate(
     margin: float = 1e-9,
     solver: str = "CLARABEL",
     metadata: dict[str, Any] | None = None,
+    riccati_fallback: bool = True,
     **solver_options: Any,
 ) -> Certificate:
     """Certify ``||sys||_inf < gamma`` by solving the bounded-real (or KYP) LMI.
@@ -433,6 +435,10 @@ def bounded_real_certificate(
         cvxpy solver (Clarabel by default).
     metadata : dict, optional
         Stored in the certificate.
+    riccati_fallback : bool
+        If the SDP fails or its solution does not verify (typical for gamma within ~1e-5 of the norm),
+        construct ``X`` from the strict bounded-real Riccati equation instead (``solver = "riccati"``);
+        the certificate is verified in numpy either way.
     **solver_options
         Passed to :func:`synthesis.lmi.solve_sdp`.
 
@@ -505,23 +511,84 @@ def bounded_real_certificate(
     dim = M.shape[0]
     prob = cp.Problem(cp.Maximize(s), [Xb >> s * np.eye(n), M << -s * np.eye(dim), s <= 1.0])
     what = f"{form} LMI at gamma = {gamma:.6g} (||sys||_inf = {nr.value:.6g})"
-    sol = solve_sdp(prob, solver=solver, what=what, **solver_options)
-    if s.value is None or Xb.value is None:
-        raise SolverError(f"{what}: the solver returned no solution", status=sol.status)
-    if float(s.value) <= 0:
-        raise InfeasibleError(
-            f"{what}: the best margin is {float(s.value):.3e} <= 0: gamma is too close to the norm for "
-            f"a numerically valid certificate; increase gamma (solver status: {sol.status})"
-        )
-    Xbv = 0.5 * (Xb.value + Xb.value.T)
-    X = Xbv / (t[:, None] * t[None, :])  # X = T^-1 X_b T^-1 (exact: powers of two)
-    if form == "kyp":
-        X = gamma * X
-    cert = Certificate(kind, A, B, C, D, gamma, X, dt, sol.solver, sol.status, sol.iterations,
-                       scaling=tuple(float(v) for v in t), norm=nr.value, metadata=meta)
-    raw_lmi, raw_x, *_ = cert._margins()
-    cert = _replace_margins(cert, raw_lmi, raw_x)
-    return _checked(cert, margin, what)
+    try:
+        sol = solve_sdp(prob, solver=solver, what=what, **solver_options)
+        if s.value is None or Xb.value is None:
+            raise SolverError(f"{what}: the solver returned no solution", status=sol.status)
+        if float(s.value) <= 0:
+            raise InfeasibleError(
+                f"{what}: the best margin is {float(s.value):.3e} <= 0: gamma is too close to the norm "
+                f"for a numerically valid certificate; increase gamma (solver status: {sol.status})"
+            )
+        Xbv = 0.5 * (Xb.value + Xb.value.T)
+        X = Xbv / (t[:, None] * t[None, :])  # X = T^-1 X_b T^-1 (exact: powers of two)
+        if form == "kyp":
+            X = gamma * X
+        cert = Certificate(kind, A, B, C, D, gamma, X, dt, sol.solver, sol.status, sol.iterations,
+                           scaling=tuple(float(v) for v in t), norm=nr.value, metadata=meta)
+        raw_lmi, raw_x, *_ = cert._margins()
+        cert = _replace_margins(cert, raw_lmi, raw_x)
+        return _checked(cert, margin, what)
+    except (SolverError, InfeasibleError) as exc:
+        if not riccati_fallback:
+            raise
+        sdp_error = exc
+    # gamma is above the norm (checked by hinfnorm), so the failure is numerical: construct X from the
+    # strict bounded-real Riccati equation instead and verify it the same way
+    cert = _riccati_certificate(kind, A, B, C, D, gamma, dt, t, nr.value, meta, margin,
+                                getattr(sdp_error, "status", None) or "failed")
+    if cert is None:
+        raise SolverError(
+            f"{sdp_error}; the strict Riccati construction of X did not pass the numpy verification "
+            "either (at this gap the LMI margin is below the floating-point error bound of its "
+            f"assembly): certify a slightly larger gamma, e.g. {gamma * (1 + 1e-4):.10g}",
+            status=getattr(sdp_error, "status", None) or "failed",
+        ) from sdp_error
+    return cert
+
+
+def _riccati_certificate(kind, A, B, C, D, gamma, dt, t, norm, meta, margin, sdp_status):
+    """X from the strict bounded-real Riccati equation (KYP form, Zhou-Doyle-Glover Cor. 13.24)::
+
+        A'X + XA + (XB + C'D) R^-1 (B'X + D'C) + C'C + eps I = 0,   R = gamma^2 I - D'D > 0
+
+    (discrete: the corresponding DARE), whose stabilising solution makes the KYP matrix negative
+    definite (``-eps`` on the state block, ``-R`` on the input block) when ``||[C; sqrt(eps) I] ...||
+    < gamma``. ``eps`` is decreased from a fraction of the gap until the numpy verification passes.
+    Solved in the balanced coordinates ``t``; returns None when no ``eps`` works.
+    """
+    n, m = B.shape
+    Ab = A * t[None, :] / t[:, None]
+    Bb = B / t[:, None]
+    Cb = C * t[None, :]
+    Rg = gamma**2 * np.eye(m) - D.T @ D
+    S = Cb.T @ D
+    CtC = Cb.T @ Cb
+    gap = max(1.0 - (norm / gamma) ** 2, 1e-16)
+    base = max(float(np.linalg.norm(CtC, 2)), float(np.linalg.norm(Bb, 2)) ** 2, 1e-300)
+    for k in range(0, 17):
+        eps = base * gap * 10.0 ** (-k / 2)
+        Q = CtC + eps * np.eye(n)
+        try:
+            with np.errstate(all="ignore"):
+                if dt > 0:
+                    Xk = sla.solve_discrete_are(Ab, Bb, Q, -Rg, s=S)
+                else:
+                    Xk = sla.solve_continuous_are(Ab, Bb, Q, -Rg, s=S)
+        except (np.linalg.LinAlgError, ValueError):
+            continue
+        if not np.all(np.isfinite(Xk)):
+            continue
+        Xk = 0.5 * (Xk + Xk.T) / (t[:, None] * t[None, :])
+        X = Xk if kind.startswith("kyp") else Xk / gamma  # KYP X = gamma * (bounded-real X)
+        cert = Certificate(kind, A, B, C, D, gamma, X, dt, "riccati",
+                           f"riccati eps={eps:.3g} (SDP: {sdp_status})", 0,
+                           scaling=tuple(float(v) for v in t), norm=norm, metadata=meta)
+        raw_lmi, raw_x, *_ = cert._margins()
+        cert = _replace_margins(cert, raw_lmi, raw_x)
+        if cert.verify(tol=margin).passed:
+            return cert
+    return None
 
 
 def _replace_margins(cert: Certificate, margin_lmi: float, margin_x: float) -> Certificate:

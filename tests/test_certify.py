@@ -191,3 +191,16 @@ def test_eq18_style_certificate_on_a_loop():
     assert value < 1
     cert = bounded_real_certificate(W, 1.0, metadata={"criterion": "eq. (18)"})
     assert verify_json(cert.to_json()).passed
+
+
+@pytest.mark.parametrize("form", ["bounded_real", "kyp"])
+@pytest.mark.parametrize("discrete", [False, True])
+def test_riccati_fallback_when_the_sdp_fails(form, discrete):
+    sys = random_stable(11, 6, 2, 2, discrete=discrete)
+    gamma = hinfnorm(sys).value * (1 + 1e-3)
+    with pytest.raises(SolverError, match="MaxIterations") as info:
+        bounded_real_certificate(sys, gamma, form=form, riccati_fallback=False, max_iter=1)
+    assert info.value.status == "MaxIterations"
+    cert = bounded_real_certificate(sys, gamma, form=form, max_iter=1)
+    assert cert.solver == "riccati" and "MaxIterations" in cert.status
+    assert cert.verify().passed and verify_json(cert.to_json()).passed
