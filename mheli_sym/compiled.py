@@ -319,6 +319,7 @@ class FastCall:
         self.inputs = [np.zeros(_dense_shape(function, i, True)) for i in range(function.n_in())]
         self.outputs = [np.zeros(_dense_shape(function, i, False)) for i in range(function.n_out())]
         self._buffer, self._trigger = function.buffer()
+        self._bound: list[tuple[str, int]] = []
         for i, a in enumerate(self.inputs):
             self._buffer.set_arg(i, memoryview(a))
         for i, a in enumerate(self.outputs):
@@ -326,6 +327,33 @@ class FastCall:
 
     def __call__(self) -> None:
         self._trigger()
+
+    def bind(self, inputs: dict[int, np.ndarray] | None = None,
+             outputs: dict[int, np.ndarray] | None = None) -> None:
+        """Point inputs / outputs at caller arrays (C-contiguous float64, exact size): no copies.
+
+        The caller keeps those arrays alive until :meth:`unbind`, which re-registers the own arrays
+        (call it in a ``finally``: the buffer must never point at freed memory).
+        """
+        for table, setter, kind in ((inputs or {}, self._buffer.set_arg, "input"),
+                                    (outputs or {}, self._buffer.set_res, "output")):
+            for i, a in table.items():
+                own = self.inputs[i] if kind == "input" else self.outputs[i]
+                if a.dtype != np.float64 or not a.flags.c_contiguous or a.size != own.size:
+                    raise CodegenError(f"bind: {kind} {i} of {self.function.name()!r} needs a C-contiguous "
+                                       f"float64 array of {own.size} values, got {a.dtype} {a.shape}")
+                if a.size:
+                    setter(i, memoryview(a))
+                    self._bound.append((kind, i))
+
+    def unbind(self) -> None:
+        """Register the own ``inputs`` / ``outputs`` arrays again (undo :meth:`bind`)."""
+        for kind, i in self._bound:
+            if kind == "input":
+                self._buffer.set_arg(i, memoryview(self.inputs[i]))
+            else:
+                self._buffer.set_res(i, memoryview(self.outputs[i]))
+        self._bound = []
 
     def evaluate(self, *args: Any) -> list[np.ndarray]:
         """Copy ``args`` into the inputs, evaluate, return copies of the outputs (convenience path)."""

@@ -405,8 +405,8 @@ class ClosedLoop:
         xc = self.xc0.copy() if xc0 is None else np.asarray(xc0, dtype=float).reshape(-1)
         if xc.size != self.nc:
             raise SimulationError(f"xc0 has {xc.size} values, the controller state has {self.nc}")
-        D = self._disturbance(disturbance, S)
-        NZ = self._noise(noise, K_total, np.random.default_rng(seed))
+        D = np.ascontiguousarray(self._disturbance(disturbance, S), dtype=float)
+        NZ = None if noise is None else self._noise(noise, K_total, np.random.default_rng(seed))
         T = np.arange(K_total) * self.control_dt
         X = np.empty((S + 1, s.n))
         XC = np.empty((K_total + 1, self.nc))
@@ -415,30 +415,41 @@ class ClosedLoop:
         if self.python_callback:
             self._run_python(X, XC, UC, UA, T, D, NZ, p)
         else:
-            j = 0
-            for K in _decompose(K_total):
-                fc = self._fast[f"cl_{K}"]
-                fc.inputs[0][:] = X[j * M]
-                fc.inputs[1][:] = XC[j]
-                fc.inputs[2].reshape(-1)[:] = T[j:j + K]
-                fc.inputs[3].reshape(K * M, s.nd)[:] = D[j * M:(j + K) * M]
-                fc.inputs[4].reshape(K, s.n)[:] = NZ[j:j + K]
-                fc.inputs[5][:] = p
-                fc.inputs[6][...] = s.dt
-                fc()
-                XC[j + 1:j + 1 + K] = fc.outputs[0].reshape(K, self.nc)
-                X[j * M + 1:(j + K) * M + 1] = fc.outputs[1].reshape(K * M, s.n)
-                UC[j:j + K] = fc.outputs[2].reshape(K, s.nu)
-                UA[j:j + K] = fc.outputs[3].reshape(K, s.nu)
-                j += K
+            self._run_compiled(X, XC, UC, UA, T, D, NZ, p)
         return SimulationResult(
-            t=np.arange(S + 1) * s.dt, x=X, U=np.repeat(UA, M, axis=0), d=D, t_control=T, U_command=UC,
-            xc=XC, noise=NZ, state_names=s.state_names, input_names=s.input_names,
+            t=np.arange(S + 1) * s.dt, x=X, U=UA if M == 1 else np.repeat(UA, M, axis=0), d=D, t_control=T,
+            U_command=UC, xc=XC, noise=np.zeros((K_total, s.n)) if NZ is None else NZ, state_names=s.state_names, input_names=s.input_names,
             disturbance_names=s.disturbance_names, controller_state_names=self.controller_state_names,
             dt=s.dt, control_dt=self.control_dt,
             info={"compiled": not self.library.info.interpreted, "python_callback": self.python_callback,
                   "saturate": self.saturate},
         )
+
+    def _run_compiled(self, X, XC, UC, UA, T, D, NZ, p) -> None:
+        """Chunked compiled calls; inputs and outputs bound to the caller's arrays (no copies)."""
+        s, M = self.sim, self.ratio
+        used: set[int] = set()
+        j = 0
+        try:
+            for K in _decompose(T.size):
+                fc = self._fast[f"cl_{K}"]
+                used.add(K)
+                fc.inputs[0][:] = X[j * M]
+                fc.inputs[1][:] = XC[j]
+                fc.inputs[5][:] = p
+                fc.inputs[6][...] = s.dt
+                ins = {2: T[j:j + K], 3: D[j * M:(j + K) * M]}
+                if NZ is None:
+                    fc.inputs[4][...] = 0.0
+                else:
+                    ins[4] = NZ[j:j + K]
+                fc.bind(ins, {0: XC[j + 1:j + 1 + K], 1: X[j * M + 1:(j + K) * M + 1], 2: UC[j:j + K],
+                              3: UA[j:j + K]})
+                fc()
+                j += K
+        finally:
+            for K in used:
+                self._fast[f"cl_{K}"].unbind()
 
     def _run_python(self, X, XC, UC, UA, T, D, NZ, p) -> None:
         s, M = self.sim, self.ratio
@@ -447,7 +458,7 @@ class ClosedLoop:
         fc.inputs[4][...] = s.dt
         for j in range(T.size):
             x = X[j * M]
-            out = self.controller(XC[j].copy(), x + NZ[j], float(T[j]))
+            out = self.controller(XC[j].copy(), x if NZ is None else x + NZ[j], float(T[j]))
             try:
                 xc_next, U = out
                 xc_next = np.asarray(xc_next, dtype=float).reshape(-1)
