@@ -268,3 +268,23 @@ def test_sigma_matches_direct_evaluation():
     assert resp.to_dict()["omega"] == w.tolist()
     with pytest.raises(SynthesisError, match="omega"):
         sigma(sys, [-1.0])
+
+
+@pytest.mark.slycot
+def test_against_ab13dd_stiff_and_defective():
+    pytest.importorskip("slycot")
+    rng = np.random.default_rng(5)
+    for k in range(20):  # poles spread over seven decades, non-normal coupling
+        n, p, m = int(rng.integers(2, 16)), int(rng.integers(1, 4)), int(rng.integers(1, 4))
+        poles = -(10 ** rng.uniform(-3, 4, n))
+        A = np.diag(poles) + np.triu(rng.standard_normal((n, n)) * 0.1, 1) * np.abs(poles)[None, :]
+        sys = control.ss(A, rng.standard_normal((n, m)), rng.standard_normal((p, n)),
+                         rng.standard_normal((p, m)) * (k % 2))
+        ref, _ = control.linfnorm(sys, tol=1e-12)
+        assert hinfnorm(sys).value == pytest.approx(ref, rel=1e-6)
+    for _ in range(10):  # Jordan blocks (defective A: the modal evaluation is not used)
+        n = int(rng.integers(2, 10))
+        A = -np.eye(n) * 10 ** rng.uniform(-1, 2) + np.diag(np.ones(n - 1), 1) * rng.uniform(0.5, 3)
+        sys = control.ss(A, rng.standard_normal((n, 2)), rng.standard_normal((2, n)), 0)
+        ref, _ = control.linfnorm(sys, tol=1e-12)
+        assert hinfnorm(sys).value == pytest.approx(ref, rel=1e-6)
