@@ -40,6 +40,7 @@ from typing import Any
 
 import control
 import numpy as np
+import scipy.linalg as sla
 
 from .designs_common import DesignError
 from .designs_dob import DobDesign, DobSettings, design_dob
@@ -241,41 +242,58 @@ def certify_loop(
     )
 
 
+def _difference_norm(G1: control.StateSpace, G2: control.StateSpace) -> float:
+    """``||G1 - G2||_inf`` of two stable systems with the same inputs and outputs."""
+    from synthesis.norms import hinfnorm
+
+    A = sla.block_diag(np.asarray(G1.A, dtype=float), np.asarray(G2.A, dtype=float))
+    B = np.vstack([np.asarray(G1.B, dtype=float), np.asarray(G2.B, dtype=float)])
+    C = np.hstack([np.asarray(G1.C, dtype=float), -np.asarray(G2.C, dtype=float)])
+    D = np.asarray(G1.D, dtype=float) - np.asarray(G2.D, dtype=float)
+    return float(hinfnorm(control.ss(A, B, C, D)).value)
+
+
 def _certificate_below_one(system: control.StateSpace, criterion: str) -> tuple[Any, dict[str, Any]]:
     """Bounded-real certificate that ``||system||_inf < 1``, via a well-conditioned balanced realisation.
 
     The weighted closed loops mix rotor-speed states (B entries ~1e5), slow weight poles (1e-4 rad/s) and
-    uncontrollable rotor modes; the bounded-real LMI on the raw realisation stalls (Clarabel
-    "AlmostSolved"). The square-root balanced truncation of :func:`synthesis.reduce.balred` removes the
-    negligible Hankel singular values (below 1e-6 of the largest, at least one state) and returns a
-    balanced ``G_r``; ``delta`` is the larger of Glover's bound (2 x the discarded values) and the achieved
-    ``||G - G_r||_inf`` (:func:`synthesis.norms.hinfnorm`), times 1.001. Certifying
-    ``||G_r||_inf < 1 - delta`` then proves ``||G||_inf < 1``. Falls back to the raw realisation.
+    uncontrollable rotor modes (N - 3 of them: the moment inputs never move the collective); the
+    bounded-real LMI on the raw realisation stalls (Clarabel "AlmostSolved") and balanced truncation of
+    the non-minimal system can even lose stability. So: (1) an orthogonal Kalman decomposition
+    (:func:`mheli_sym.linearize.minimal_realization`) removes the uncontrollable and unobservable parts,
+    (2) the square-root balanced truncation of :func:`synthesis.reduce.balred` drops the Hankel singular
+    values below 1e-6 of the largest, giving a balanced ``G_r``; (3) ``delta`` is the larger of Glover's
+    bound for step 2 and the achieved ``||G - G_r||_inf`` of both steps (:func:`synthesis.norms.hinfnorm`
+    on the difference), times 1.001; (4) a bounded-real certificate of ``||G_r||_inf < 1 - delta`` then
+    proves ``||G||_inf < 1``. Falls back to the raw realisation.
     """
     from synthesis.certify import bounded_real_certificate
     from synthesis.errors import SynthesisError
     from synthesis.reduce import balred
+
+    from .linearize import minimal_realization
 
     n = int(system.nstates)
     info: dict[str, Any] = {"order": n}
     errors = []
     if n > 1:
         try:
-            hsv = np.asarray(balred(system, n).hankel_singular_values, dtype=float)
+            mr = minimal_realization(system, rtol=1e-9)
+            nm = int(mr.nstates)
+            hsv = np.asarray(balred(mr, nm).hankel_singular_values, dtype=float)
             r = int(np.sum(hsv > 1e-6 * hsv[0])) if hsv.size else 0
-            r = max(1, min(r, n - 1))
+            r = max(1, min(r, nm - 1))
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore", UserWarning)
-                red = balred(system, r)
-            # Glover's a-priori bound relies on accurate Hankel singular values, which ill-conditioned
-            # gramians do not deliver: take the larger of it and the achieved error (hinfnorm)
-            delta = max(float(red.error_bound), float(red.error)) * (1.0 + 1e-3)
+                red = balred(mr, r)
+            achieved = _difference_norm(system, red.system)
+            delta = max(float(red.error_bound), achieved) * (1.0 + 1e-3)
             gamma = 1.0 - delta * (1.0 + 1e-6) - 1e-12
             meta = {"criterion": criterion, "original_order": n, "delta": delta,
                     "claim": "||G||_inf <= ||G_r||_inf + delta < gamma + delta <= 1"}
             cert = bounded_real_certificate(red.system, gamma, metadata=meta)
-            info.update({"certified_order": int(red.system.nstates), "delta": delta, "gamma": gamma,
-                         "achieved_reduction_error": float(red.error)})
+            info.update({"minimal_order": nm, "certified_order": int(red.system.nstates), "delta": delta,
+                         "gamma": gamma, "achieved_error": achieved})
             return cert, info
         except SynthesisError as exc:  # InfeasibleError / SolverError derive from it
             errors.append(f"balanced realisation: {exc}")

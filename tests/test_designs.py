@@ -346,9 +346,7 @@ def test_certify_fails_for_large_uncertainty(hinf):
 def test_certify_dob_and_the_output_point(dobd, hinf, hinf_cert):
     from mheli_sym.designs import certify_design
 
-    # values only: the DOB loop's two bounded-real LMIs (30+ states) take 10-30 s on this machine;
-    # they are exercised in benchmarks/bench_designs.py, the H-infinity certificates above
-    res = certify_design(dobd, certify=False)
+    res = certify_design(dobd)
     S, T = _input_loop(dobd.G, dobd.K)
     assert res.robust_stability.stable
     # eq. (18) against a dense frequency grid of python-control's T (a lower bound of the norm)
@@ -360,9 +358,15 @@ def test_certify_dob_and_the_output_point(dobd, hinf, hinf_cert):
                   * np.linalg.svd(resp, compute_uv=False)[:, 0])
     assert grid <= res.robust_stability.value * (1 + 1e-9)
     assert res.robust_stability.value <= grid * 1.01
-    # the default DOB design satisfies eqs. (18) and (20) with the default weights
+    # the default DOB design satisfies eqs. (18) and (20) with the default weights, certified
     assert res.robust_stability.passed and res.mixed_sensitivity.passed
-    assert not res.certified and res.certificates == {"eq18": None, "eq20": None}
+    assert res.certified
+    for key in ("eq18", "eq20"):
+        info = res.certificate_info[key]
+        assert info["gamma"] + info["delta"] <= 1.0 and res.certificates[key].verify().passed
+    values = certify_design(dobd, certify=False)
+    assert values.robust_stability.value == res.robust_stability.value
+    assert not values.certified and values.certificates == {"eq18": None, "eq20": None}
     # section 5 comparison: H-infinity has the larger robust-stability margin (smaller eq. 18 value)
     assert hinf_cert.robust_stability.value < res.robust_stability.value
     # at the plant output the 6x6 loop has rank 3: sigma_max(S) >= 1, eq. (20) cannot hold
@@ -379,3 +383,18 @@ def test_certify_bad_arguments(hinf):
         certify_design(hinf, rho=-1.0)
     with pytest.raises(DesignError, match="must have StateSpace attributes G"):
         certify_design(object())
+
+
+def test_designs_on_a_hexarotor():
+    """Any airframe: the same procedure on examples/airframes/hex_x.toml (N = 6, three more rotor modes)."""
+    import pathlib
+
+    from mheli_sym.designs_dob import design_dob
+
+    path = pathlib.Path(__file__).resolve().parents[1] / "examples" / "airframes" / "hex_x.toml"
+    hex_model = UniversalModel(load_airframe(path))
+    h = design_hinf(hex_model)
+    assert h.G.nstates == 12 and h.K.nstates == 10
+    assert _max_real_pole_feedback(h.G, h.K) < 0 and _max_real_pole_feedback(h.G, h.K_full) < 0
+    d = design_dob(hex_model)
+    assert _max_real_pole_feedback(d.G, d.K) < 0
