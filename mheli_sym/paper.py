@@ -251,9 +251,10 @@ def claims(metrics: dict) -> tuple[dict, ...]:
     rows.append(_row(
         "H-infinity flight stays bounded for k_d <= 10, omega_d <= 20", "stable up to about k_d <= 10, "
         "omega_d <= 20", f"largest bounded k_d per omega_d: {sh['stable_region']}", region_h,
-        "" if region_h else "fails at low omega_d: the loop-shaping design's low-frequency disturbance rejection "
-        "(integral action only, sigma_max(S) ~ 20 dB/decade) lets slow perturbations tilt the vehicle until the "
-        "guidance loop and the motor limits lose it"))
+        "" if region_h else "fails at low omega_d: the H-infinity attitude loop has a low crossover (the price "
+        "of its robust stability margin, Fig. 5), so slow perturbations tilt the vehicle far, and the guidance "
+        "loop around it has a lightly damped mode near 3 rad/s (omega_d = 1 is pi rad/s) that they excite; "
+        "the guidance gains are the same for both designs"))
     rows.append(_row(
         "DOB flight stays bounded for k_d <= 8, omega_d <= 6", "stable up to about k_d <= 8, omega_d <= 6",
         f"largest bounded k_d per omega_d: {sd['stable_region']}", region_d))
@@ -289,18 +290,20 @@ def claims(metrics: dict) -> tuple[dict, ...]:
         "Both designs reject the square pulse", "Fig. 12(b): both attenuate the sporadic uncertainty of "
         "magnitude 6", f"pulse: max cross-track {ph['max_error']:.3g} m (H-inf, bounded={ph['bounded']}) vs "
         f"{pd['max_error']:.3g} m (DOB, bounded={pd['bounded']})", both,
-        "" if both else "a 6 rad/s^2 pulse on roll and pitch exceeds what our H-infinity loop rejects: its "
-        "dp-to-angle gain peaks near 0.1 rad per rad/s^2"))
+        "" if both else "a 6 rad/s^2 pulse on roll and pitch at once is more than the design that failed "
+        "rejects: with its low attitude crossover the pulse tilts the vehicle by tens of degrees (Fig. 12) and "
+        "the loop, with saturated motors and the lightly damped guidance mode, is lost"))
     tol = -_db(h["sigma_T_10"])
     rows.append(_row(
         "H-infinity tolerates about 10 dB of uncertainty at 10 rad/s", "almost 10 dB at 10 rad/s (Fig. 5)",
-        f"1/sigma_max(T(j10)) = {tol:.1f} dB", bool(tol >= 7.0), "holds when at least 7 dB"))
+        f"1/sigma_max(T(j10)) = {tol:.1f} dB (3x3 loop at the plant input)", bool(tol >= 7.0),
+        "holds when at least 7 dB; the design's weights put the crossover at 4 rad/s"))
     s4 = _db(h["sigma_S_1e-4"])
     rows.append(_row(
         "H-infinity sensitivity of -160 dB at low frequency", "-160 dB sensitivity at low frequencies (Fig. 5)",
         f"sigma_max(S(j1e-4)) = {s4:.1f} dB", bool(s4 <= -160.0),
-        "" if s4 <= -160.0 else "one integrator per axis (W1) gives 20 dB/decade: -160 dB would need about "
-        "1e-8 rad/s; the paper's figure is not reproducible from its text"))
+        "the paper does not say at which frequency; ours is read at 1e-4 rad/s" + (
+            "" if s4 <= -160.0 else " and does not reach -160 dB there")))
     return tuple(rows)
 
 
