@@ -3,9 +3,10 @@
 Run: ``python benchmarks/_hinfnorm_bench.py [--quick]``
 
 For a fixed, seeded set of stable systems (4 to 60 states, SISO and MIMO, with and without
-feedthrough, lightly damped resonances) it measures in the same run, interleaved, the median time of
+feedthrough, lightly damped resonances) it measures in the same run, interleaved, the best-of-N time of
 ``hinfnorm(sys)`` (default tol 1e-10) and of ``control.linfnorm(sys, tol=1e-10)`` (AB13DD), and the
-relative difference of the two norms. Target: time ratio hinfnorm / AB13DD <= 3.
+relative difference of the two norms (the best of N calls is the least load-sensitive statistic on a
+shared machine; the median is reported too). Target: time ratio hinfnorm / AB13DD <= 3.
 
 Both are timed with every loaded OpenBLAS (numpy's, scipy's and slycot's copies) limited to one thread:
 on a shared 2-core machine the default multi-threaded OpenBLAS makes a 120 x 120 ``eigvals`` 10-50x
@@ -107,13 +108,10 @@ def blas_threads(k: int):
             setter(v)
 
 
-def _median_time(fn, repeat: int) -> float:
-    times = []
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t0)
-    return statistics.median(times)
+def _time(fn) -> float:
+    t0 = time.perf_counter()
+    fn()
+    return time.perf_counter() - t0
 
 
 def hinfnorm_rows(quick: bool = False) -> list[dict[str, Any]]:
@@ -138,18 +136,21 @@ def _rows(have_slycot: bool, quick: bool) -> list[dict[str, Any]]:
             "system": label, "n": sys.nstates, "p": sys.noutputs, "m": sys.ninputs,
             "hinfnorm": res.value, "iterations": res.iterations,
             "ab13dd": None, "rel_diff": None, "t_hinfnorm_ms": None, "t_ab13dd_ms": None, "ratio": None,
+            "t_hinfnorm_median_ms": None, "t_ab13dd_median_ms": None,
         }
         th, ta = [], []
         for _ in range(repeat):  # interleave to share the machine's load fairly
-            th.append(_median_time(lambda s=sys: hinfnorm(s), 1))
+            th.append(_time(lambda s=sys: hinfnorm(s)))
             if have_slycot:
-                ta.append(_median_time(lambda s=sys: control.linfnorm(s, tol=1e-10), 1))
-        row["t_hinfnorm_ms"] = 1e3 * statistics.median(th)
+                ta.append(_time(lambda s=sys: control.linfnorm(s, tol=1e-10)))
+        row["t_hinfnorm_ms"] = 1e3 * min(th)
+        row["t_hinfnorm_median_ms"] = 1e3 * statistics.median(th)
         if have_slycot:
             ref = float(control.linfnorm(sys, tol=1e-10)[0])
             row["ab13dd"] = ref
             row["rel_diff"] = abs(res.value - ref) / ref
-            row["t_ab13dd_ms"] = 1e3 * statistics.median(ta)
+            row["t_ab13dd_ms"] = 1e3 * min(ta)
+            row["t_ab13dd_median_ms"] = 1e3 * statistics.median(ta)
             row["ratio"] = row["t_hinfnorm_ms"] / row["t_ab13dd_ms"]
         rows.append(row)
     return rows
