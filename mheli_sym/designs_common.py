@@ -31,6 +31,7 @@ __all__ = [
     "MEASURED_NAMES",
     "REFERENCE_NAMES",
     "attitude_plant",
+    "check_model",
     "closed_loop_poles",
     "named",
     "ss_to_dict",
@@ -77,6 +78,15 @@ def named(
     )
 
 
+def check_model(model: Any, where: str = "design") -> None:
+    """Raise :class:`DesignError` unless ``model`` is a :class:`mheli_sym.model.UniversalModel`."""
+    from .model import UniversalModel
+
+    if not isinstance(model, UniversalModel):
+        raise DesignError(f"{where}: model must be a mheli_sym.UniversalModel, got {type(model).__name__}; "
+                          "build one with UniversalModel(load_airframe(path))")
+
+
 def attitude_plant(model: Any, op: Any) -> tuple[Any, control.StateSpace]:
     """The attitude model at ``op`` and its 6x3 restriction to the moment inputs.
 
@@ -97,8 +107,9 @@ def attitude_plant(model: Any, op: Any) -> tuple[Any, control.StateSpace]:
     Raises
     ------
     DesignError
-        If the linear model does not have the documented signal names.
+        If ``model`` is not a UniversalModel or the linear model lacks the documented signal names.
     """
+    check_model(model)
     lin = model.linearize(op, model="attitude", inputs="virtual")
     ss = lin.ss
     in_names = list(ss.input_labels)

@@ -41,6 +41,7 @@ from .designs_common import (
     REFERENCE_NAMES,
     DesignError,
     attitude_plant,
+    check_model,
     closed_loop_poles,
     named,
     ss_to_dict,
@@ -327,6 +328,7 @@ def design_dob(model: Any, *, op: Any = None, settings: DobSettings | None = Non
     from synthesis.lqg import lqg
 
     t0 = time.perf_counter()
+    check_model(model, "design_dob")
     if settings is None:
         settings = DobSettings()
     if not isinstance(settings, DobSettings):

@@ -36,6 +36,7 @@ from .designs_common import (
     REFERENCE_NAMES,
     DesignError,
     attitude_plant,
+    check_model,
     closed_loop_poles,
     named,
     ss_to_dict,
@@ -325,6 +326,7 @@ def design_hinf(
     from synthesis.reduce import balred
 
     t0 = time.perf_counter()
+    check_model(model, "design_hinf")
     if weights is None:
         weights = HinfWeights()
     if not isinstance(weights, HinfWeights):

@@ -180,6 +180,8 @@ def test_hinf_bad_arguments(model, hover):
 
     with pytest.raises(SynthesisError, match="factor"):
         design_hinf(model, op=hover, factor=0.9)
+    with pytest.raises(DesignError, match="model must be a mheli_sym.UniversalModel"):
+        design_hinf("paper_quad.toml")
 
 
 # ------------------------------------------------------------------------------------------------
