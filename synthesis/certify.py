@@ -469,7 +469,7 @@ def bounded_real_certificate(
     A, B, C, D, dt = ss_data(sys)
     kind = form + ("_discrete" if dt > 0 else "")
     n = A.shape[0]
-    meta = dict(metadata or {})
+    meta = _json_metadata(metadata)
     if not is_stable(A, dt):
         ev = np.linalg.eigvals(A)
         worst = ev[np.argmax(ev.real)] if dt == 0 else ev[np.argmax(np.abs(ev))]
@@ -589,6 +589,33 @@ def _riccati_certificate(kind, A, B, C, D, gamma, dt, t, norm, meta, margin, sdp
         if cert.verify(tol=margin).passed:
             return cert
     return None
+
+
+def _json_metadata(metadata: Any) -> dict[str, Any]:
+    """Metadata as plain JSON data (numpy scalars/arrays converted); errors name the offending key."""
+    if metadata is None:
+        return {}
+    if not isinstance(metadata, dict):
+        raise SynthesisError(f"metadata must be a dict, got {type(metadata).__name__}")
+
+    def conv(v: Any, where: str) -> Any:
+        if v is None or isinstance(v, (bool, str, int)):
+            return v
+        if isinstance(v, (float, np.floating)):
+            if not math.isfinite(float(v)):
+                raise SynthesisError(f"metadata {where} = {v}: non-finite numbers cannot be stored in JSON")
+            return float(v)
+        if isinstance(v, np.integer):
+            return int(v)
+        if isinstance(v, np.ndarray):
+            return conv(v.tolist(), where)
+        if isinstance(v, (list, tuple)):
+            return [conv(x, f"{where}[{i}]") for i, x in enumerate(v)]
+        if isinstance(v, dict):
+            return {str(k): conv(x, f"{where}.{k}") for k, x in v.items()}
+        raise SynthesisError(f"metadata {where} has type {type(v).__name__}, which cannot be stored in JSON")
+
+    return {str(k): conv(v, str(k)) for k, v in metadata.items()}
 
 
 def _replace_margins(cert: Certificate, margin_lmi: float, margin_x: float) -> Certificate:

@@ -204,3 +204,11 @@ def test_riccati_fallback_when_the_sdp_fails(form, discrete):
     cert = bounded_real_certificate(sys, gamma, form=form, max_iter=1)
     assert cert.solver == "riccati" and "MaxIterations" in cert.status
     assert cert.verify().passed and verify_json(cert.to_json()).passed
+
+
+def test_metadata_is_json_checked():
+    sys = control.tf([1], [1, 1])
+    cert = bounded_real_certificate(sys, 2.0, metadata={"rho": np.float64(0.5), "w": np.arange(3)})
+    assert json.loads(cert.to_json())["metadata"] == {"rho": 0.5, "w": [0, 1, 2]}
+    with pytest.raises(SynthesisError, match="metadata f"):
+        bounded_real_certificate(sys, 2.0, metadata={"f": object()})

@@ -288,3 +288,18 @@ def test_against_ab13dd_stiff_and_defective():
         sys = control.ss(A, rng.standard_normal((n, 2)), rng.standard_normal((2, n)), 0)
         ref, _ = control.linfnorm(sys, tol=1e-12)
         assert hinfnorm(sys).value == pytest.approx(ref, rel=1e-6)
+
+
+def test_invariances_transpose_similarity_scaling():
+    rng = np.random.default_rng(21)
+    for _ in range(10):
+        n, p, m = int(rng.integers(2, 14)), int(rng.integers(1, 4)), int(rng.integers(1, 4))
+        sys = modal_system(rng, n, p, m, zeta_range=(0.005, 0.5))
+        A, B, C, D = (np.asarray(getattr(sys, k)) for k in "ABCD")
+        ref = hinfnorm(sys).value
+        dual = control.ss(A.T, C.T, B.T, D.T)  # ||G^T||_inf = ||G||_inf
+        T = rng.standard_normal((n, n)) + 3 * np.eye(n)
+        sim = control.ss(np.linalg.solve(T, A @ T), np.linalg.solve(T, B), C @ T, D)
+        assert hinfnorm(dual).value == pytest.approx(ref, rel=1e-8)
+        assert hinfnorm(sim).value == pytest.approx(ref, rel=1e-8)
+        assert hinfnorm(sys * 1e-5).value == pytest.approx(1e-5 * ref, rel=1e-8)
