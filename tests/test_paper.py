@@ -104,3 +104,18 @@ def test_bad_inputs(tmp_path, capsys):
     assert code == 2
     assert "missing.toml" in capsys.readouterr().err
     assert not math.isnan(PaperSettings().radius)
+
+
+def test_hexarotor_study(tmp_path):
+    """Item 6: the same study on a hexarotor (designs generalise to N rotors); a one-point sweep."""
+    from conftest import AIRFRAMES
+
+    st = PaperSettings(k_d=(4.0,), omega_d=(2.0,), certify=False)
+    res = run_paper(AIRFRAMES / "hex_x.toml", tmp_path, settings=st, progress=False)
+    m = res.metrics
+    assert m["airframe"]["n_rotors"] == 6
+    for n in ("hinf", "dob"):
+        assert m[n]["robust_stability"] < 1.0
+        assert m[n]["scenarios"]["nominal"]["bounded"]
+        assert m[n]["scenarios"]["nominal"]["max_error"] < 1.0
+    assert (tmp_path / "report.html").stat().st_size > 10000
