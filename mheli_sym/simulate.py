@@ -56,7 +56,7 @@ __all__ = [
 CHUNKS: tuple[int, ...] = (1000, 100, 10, 1)
 """Chunk sizes (control periods per compiled call); a run is split greedily into these."""
 
-_UNROLL_MAX = 16
+_UNROLL_MAX = 1  # control ratio up to which the RK4 steps of a period are unrolled in SX
 
 
 def _rep(v: Any, k: int) -> Any:
