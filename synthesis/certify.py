@@ -21,10 +21,18 @@ from dataclasses import asdict, dataclass, field
 from typing import Any
 
 import numpy as np
-import scipy.linalg as sla
 
 from .errors import InfeasibleError, SolverError, SynthesisError
-from .lmi import LMI_KINDS, balancing_scaling, lmi_expression, lmi_matrix, solve_sdp
+from .lmi import (
+    LMI_KINDS,
+    _jacobi,
+    balancing_scaling,
+    brl_riccati_candidates,
+    lmi_error_bound,
+    lmi_expression,
+    lmi_matrix,
+    solve_sdp,
+)
 from .norms import hinfnorm, is_stable, ss_data
 
 __all__ = [
@@ -84,40 +92,6 @@ class VerificationResult:
         d = asdict(self)
         d["reasons"] = list(self.reasons)
         return d
-
-
-def _jacobi(M: np.ndarray) -> np.ndarray:
-    d = np.sqrt(np.abs(np.diag(M)))
-    d[d == 0] = 1.0
-    return 1.0 / d
-
-
-def lmi_error_bound(kind: str, A, B, C, D, X, gamma: float) -> np.ndarray:
-    """Elementwise bound on the rounding error of the assembled LMI matrix (same shape).
-
-    Products of k terms are bounded by ``(k + 2) eps |A|'|X|`` style terms (Higham, *Accuracy and
-    Stability of Numerical Algorithms*, eq. (3.13)); a safety factor of 4 is applied.
-    """
-    aA, aB, aC, aD, aX = (np.abs(np.asarray(v, dtype=float)) for v in (A, B, C, D, X))
-    n, m, p = aA.shape[0], aB.shape[1], aC.shape[0]
-    k = 4.0 * (n + m + p + 2) * _EPS
-    discrete = kind.endswith("_discrete")
-    if discrete:
-        E11 = aA.T @ aX @ aA + aX
-        E12 = aA.T @ aX @ aB
-        E22 = aB.T @ aX @ aB + abs(gamma) * np.eye(m)
-    else:
-        E11 = aA.T @ aX + aX @ aA
-        E12 = aX @ aB
-        E22 = abs(gamma) * np.eye(m)
-    if kind.startswith("kyp"):
-        E11 = E11 + aC.T @ aC
-        E12 = E12 + aC.T @ aD
-        E22 = E22 + aD.T @ aD + gamma**2 * np.eye(m)
-        return k * np.block([[E11, E12], [E12.T, E22]])
-    return k * np.block(
-        [[E11, E12, aC.T], [E12.T, E22, aD.T], [aC, aD, abs(gamma) * np.eye(p)]]
-    )
 
 
 def _as_matrix(value: Any, key: str, shape: tuple[int | None, int | None]) -> np.ndarray:
@@ -548,39 +522,8 @@ def bounded_real_certificate(
 
 
 def _riccati_certificate(kind, A, B, C, D, gamma, dt, t, norm, meta, margin, sdp_status):
-    """X from the strict bounded-real Riccati equation (KYP form, Zhou-Doyle-Glover Cor. 13.24)::
-
-        A'X + XA + (XB + C'D) R^-1 (B'X + D'C) + C'C + eps I = 0,   R = gamma^2 I - D'D > 0
-
-    (discrete: the corresponding DARE), whose stabilising solution makes the KYP matrix negative
-    definite (``-eps`` on the state block, ``-R`` on the input block) when ``||[C; sqrt(eps) I] ...||
-    < gamma``. ``eps`` is decreased from a fraction of the gap until the numpy verification passes.
-    Solved in the balanced coordinates ``t``; returns None when no ``eps`` works.
-    """
-    n, m = B.shape
-    Ab = A * t[None, :] / t[:, None]
-    Bb = B / t[:, None]
-    Cb = C * t[None, :]
-    Rg = gamma**2 * np.eye(m) - D.T @ D
-    S = Cb.T @ D
-    CtC = Cb.T @ Cb
-    gap = max(1.0 - (norm / gamma) ** 2, 1e-16)
-    base = max(float(np.linalg.norm(CtC, 2)), float(np.linalg.norm(Bb, 2)) ** 2, 1e-300)
-    for k in range(0, 17):
-        eps = base * gap * 10.0 ** (-k / 2)
-        Q = CtC + eps * np.eye(n)
-        try:
-            with np.errstate(all="ignore"):
-                if dt > 0:
-                    Xk = sla.solve_discrete_are(Ab, Bb, Q, -Rg, s=S)
-                else:
-                    Xk = sla.solve_continuous_are(Ab, Bb, Q, -Rg, s=S)
-        except (np.linalg.LinAlgError, ValueError):
-            continue
-        if not np.all(np.isfinite(Xk)):
-            continue
-        Xk = 0.5 * (Xk + Xk.T) / (t[:, None] * t[None, :])
-        X = Xk if kind.startswith("kyp") else Xk / gamma  # KYP X = gamma * (bounded-real X)
+    """First verifying certificate from :func:`synthesis.lmi.brl_riccati_candidates`, else None."""
+    for eps, X in brl_riccati_candidates(kind, A, B, C, D, gamma, t, norm):
         cert = Certificate(kind, A, B, C, D, gamma, X, dt, "riccati",
                            f"riccati eps={eps:.3g} (SDP: {sdp_status})", 0,
                            scaling=tuple(float(v) for v in t), norm=norm, metadata=meta)

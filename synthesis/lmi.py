@@ -49,6 +49,8 @@ __all__ = [
     "kyp_expression",
     "lmi_expression",
     "balancing_scaling",
+    "brl_riccati_candidates",
+    "lmi_error_bound",
     "LMI_KINDS",
 ]
 
@@ -285,6 +287,40 @@ def lmi_matrix(kind: str, A, B, C, D, X, gamma: float) -> np.ndarray:
     return f(A, B, C, D, X, gamma, discrete=kind.endswith("_discrete"))
 
 
+def _jacobi(M: np.ndarray) -> np.ndarray:
+    d = np.sqrt(np.abs(np.diag(M)))
+    d[d == 0] = 1.0
+    return 1.0 / d
+
+
+def lmi_error_bound(kind: str, A, B, C, D, X, gamma: float) -> np.ndarray:
+    """Elementwise bound on the rounding error of the assembled LMI matrix (same shape).
+
+    Products of k terms are bounded by ``(k + 2) eps |A|'|X|`` style terms (Higham, *Accuracy and
+    Stability of Numerical Algorithms*, eq. (3.13)); a safety factor of 4 is applied.
+    """
+    aA, aB, aC, aD, aX = (np.abs(np.asarray(v, dtype=float)) for v in (A, B, C, D, X))
+    n, m, p = aA.shape[0], aB.shape[1], aC.shape[0]
+    k = 4.0 * (n + m + p + 2) * np.finfo(float).eps
+    discrete = kind.endswith("_discrete")
+    if discrete:
+        E11 = aA.T @ aX @ aA + aX
+        E12 = aA.T @ aX @ aB
+        E22 = aB.T @ aX @ aB + abs(gamma) * np.eye(m)
+    else:
+        E11 = aA.T @ aX + aX @ aA
+        E12 = aX @ aB
+        E22 = abs(gamma) * np.eye(m)
+    if kind.startswith("kyp"):
+        E11 = E11 + aC.T @ aC
+        E12 = E12 + aC.T @ aD
+        E22 = E22 + aD.T @ aD + gamma**2 * np.eye(m)
+        return k * np.block([[E11, E12], [E12.T, E22]])
+    return k * np.block(
+        [[E11, E12, aC.T], [E12.T, E22, aD.T], [aC, aD, abs(gamma) * np.eye(p)]]
+    )
+
+
 # --------------------------------------------------------------------------------------------------
 # cvxpy expressions
 
@@ -347,3 +383,49 @@ def balancing_scaling(A: np.ndarray) -> np.ndarray:
         return np.ones(0)
     _, (scale, _) = sla.matrix_balance(A, permute=False, separate=True)
     return np.asarray(scale, dtype=float)
+
+
+def brl_riccati_candidates(kind: str, A, B, C, D, gamma: float, t: np.ndarray, norm: float):
+    """Candidate decision matrices ``X`` of the bounded-real LMI from the strict Riccati equation.
+
+    KYP form (Zhou, Doyle & Glover, *Robust and Optimal Control*, 1996, Cor. 13.24 with the output
+    augmented by ``sqrt(eps) I``)::
+
+        A'X + XA + (XB + C'D) R^-1 (B'X + D'C) + C'C + eps I = 0,   R = gamma^2 I - D'D > 0
+
+    (discrete time: the corresponding DARE with ``R = gamma^2 I - D'D - B'XB``). Its stabilising
+    solution makes the KYP matrix negative definite (``v' M v <= -eps |x|^2`` and ``-R`` on the input
+    block) whenever ``||[C; sqrt(eps) I] (sI - A)^-1 B + [D; 0]||_inf < gamma``. ``eps`` runs from
+    ``||C'C|| (1 - (norm/gamma)^2)`` down by factors of sqrt(10); each stabilising solution is yielded
+    (the caller verifies). Solved in the state scaling ``t`` (see :func:`balancing_scaling`) and mapped
+    back; the bounded-real form uses ``X / gamma``.
+
+    Yields
+    ------
+    (eps, X) : (float, numpy.ndarray of shape (n, n))
+    """
+    n, m = B.shape
+    discrete = kind.endswith("_discrete")
+    Ab = A * t[None, :] / t[:, None]
+    Bb = B / t[:, None]
+    Cb = C * t[None, :]
+    Rg = gamma**2 * np.eye(m) - D.T @ D
+    S = Cb.T @ D
+    CtC = Cb.T @ Cb
+    gap = max(1.0 - (norm / gamma) ** 2, 1e-16)
+    base = max(float(np.linalg.norm(CtC, 2)), float(np.linalg.norm(Bb, 2)) ** 2, 1e-300)
+    for k in range(0, 17):
+        eps = base * gap * 10.0 ** (-k / 2)
+        Q = CtC + eps * np.eye(n)
+        try:
+            with np.errstate(all="ignore"):
+                if discrete:
+                    Xk = sla.solve_discrete_are(Ab, Bb, Q, -Rg, s=S)
+                else:
+                    Xk = sla.solve_continuous_are(Ab, Bb, Q, -Rg, s=S)
+        except (np.linalg.LinAlgError, ValueError):
+            continue
+        if not np.all(np.isfinite(Xk)):
+            continue
+        Xk = 0.5 * (Xk + Xk.T) / (t[:, None] * t[None, :])
+        yield eps, (Xk if kind.startswith("kyp") else Xk / gamma)  # KYP X = gamma * (bounded-real X)
