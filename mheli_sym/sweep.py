@@ -264,7 +264,8 @@ def run_sweep(
             owned = True
         else:
             owned = False
-        backend = dask or str(getattr(client, "scheduler", {}) and client.scheduler.address)
+        backend = f"dask {getattr(client.scheduler, 'address', dask)}" if client.scheduler is not None \
+            else f"dask {dask}"
         try:
             futures = client.map(run_batch, [recipe] * len(batches), batches, [threads] * len(batches),
                                  pure=False)

@@ -87,6 +87,7 @@ def test_dask_local_cluster_equals_local_run(recipe, local):
                       dashboard_address=None) as cluster, Client(cluster) as client:
         assert cluster.scheduler_address.startswith("tcp://127.0.0.1:")
         remote = run_sweep(recipe, K_D, OMEGA_D, client=client, batch=2)
+        assert remote.backend == f"dask {cluster.scheduler_address}"
     np.testing.assert_array_equal(remote.bounded, local.bounded)
     np.testing.assert_allclose(remote.max_error, local.max_error, rtol=1e-12, atol=0)
     np.testing.assert_allclose(remote.rms_error, local.rms_error, rtol=1e-12, atol=0)
