@@ -290,10 +290,13 @@ def cross_track_error(position: np.ndarray, reference: np.ndarray) -> np.ndarray
 
 
 def flight_metrics(t: np.ndarray, x: np.ndarray, trajectory: Trajectory, *, error_bound: float = 5.0,
-                   tilt_bound: float = 1.2) -> FlightMetrics:
-    """Metrics of a flight: states ``x`` (K, 12+N) at times ``t`` (K,) against ``trajectory``."""
+                   tilt_bound: float = 1.2, reference: np.ndarray | None = None) -> FlightMetrics:
+    """Metrics of a flight: states ``x`` (K, 12+N) at times ``t`` (K,) against ``trajectory``.
+
+    ``reference``: the (K, 11) samples of the trajectory at ``t`` if already computed.
+    """
     x = np.asarray(x, dtype=float)
-    ref = trajectory.evaluate(np.asarray(t, dtype=float)).reference
+    ref = trajectory.evaluate(np.asarray(t, dtype=float)).reference if reference is None else reference
     finite = bool(np.all(np.isfinite(x)))
     if not finite:
         return FlightMetrics(math.inf, math.inf, math.inf, math.inf, math.inf, False)
@@ -410,7 +413,8 @@ class CompiledLoop:
         self._ref = trajectory.evaluate(np.arange(int(round(self.duration / dt)) + 1) * float(dt)).reference
 
     def _flight(self, label: str, t: np.ndarray, x: np.ndarray, scenario: Any) -> Flight:
-        m = flight_metrics(t, x, self.trajectory, error_bound=self.error_bound, tilt_bound=self.tilt_bound)
+        m = flight_metrics(t, x, self.trajectory, error_bound=self.error_bound, tilt_bound=self.tilt_bound,
+                           reference=self._ref)
         err = cross_track_error(x[:, :3], self._ref) if np.all(np.isfinite(x)) else \
             np.full(len(t), np.inf)
         return Flight(label, t, x, self._ref, err, m, None if scenario is None else scenario.to_dict())
@@ -429,5 +433,5 @@ class CompiledLoop:
                                            threads=threads, block=len(part), store="all")
             for b in range(len(part)):
                 out.append(flight_metrics(res.t, res.x[b], self.trajectory, error_bound=self.error_bound,
-                                          tilt_bound=self.tilt_bound))
+                                          tilt_bound=self.tilt_bound, reference=self._ref))
         return out
