@@ -37,6 +37,36 @@ def as_rows(value: Any, steps: int, width: int, name: str) -> np.ndarray:
                           f"(one row per step), got shape {a.shape}")
 
 
+def disturbance_rows(disturbance: Any, steps: int, dt: float, names: Sequence[str]) -> np.ndarray:
+    """(steps, len(names)) disturbances at t_k = k dt: None (zero), a scenario, one vector or rows."""
+    if disturbance is None:
+        return np.zeros((steps, len(names)))
+    if hasattr(disturbance, "sample"):
+        return np.asarray(disturbance.sample(np.arange(steps) * dt, tuple(names)), dtype=float)
+    return as_rows(disturbance, steps, len(names), "disturbance")
+
+
+def noise_rows(noise: Any, n_samples: int, names: Sequence[str], rng: np.random.Generator) -> np.ndarray:
+    """(n_samples, len(names)) Gaussian measurement noise; ``noise``: dict name -> std or stds."""
+    names = tuple(names)
+    n = len(names)
+    if noise is None:
+        return np.zeros((n_samples, n))
+    std = np.zeros(n)
+    if isinstance(noise, dict):
+        for name, v in noise.items():
+            if name not in names:
+                raise SimulationError(f"noise: unknown output {name!r}; outputs are {', '.join(names)}")
+            std[names.index(name)] = float(v)
+    else:
+        std = np.asarray(noise, dtype=float).reshape(-1)
+        if std.size != n:
+            raise SimulationError(f"noise must be a dict name -> std or {n} standard deviations")
+    if np.any(std < 0) or not np.all(np.isfinite(std)):
+        raise SimulationError(f"noise standard deviations must be finite and >= 0, got {std}")
+    return rng.standard_normal((n_samples, n)) * std
+
+
 @dataclass(frozen=True)
 class Controller:
     """A discrete controller ``(xc, y, t) -> (xc_next, U)`` ready for the compiled loop.

@@ -3,7 +3,7 @@
 The plant is the universal model of the reference paper, section 2 (eqs. 1-9), see
 :mod:`mheli_sym.model`; the disturbance scenarios of section 5 come from :mod:`mheli_sym.scenarios`.
 
-- :func:`compile_simulator` (also ``UniversalModel.compile_simulator``) builds a :class:`Simulator`:
+- :func:`compile_simulator` ``(model, dt)`` builds a :class:`Simulator`:
   ``run(x0, U, d)`` integrates with classical RK4 at the step ``dt`` (U and d held over a step) and
   returns the ``(steps + 1, n)`` trajectory in ``state_names`` order.
 - :meth:`Simulator.closed_loop` puts a controller into the compiled loop (no Python call per step).
@@ -26,25 +26,24 @@ once): a 30 s run at 1 kHz is 30 calls of the 1000-period chunk through ``Functi
 
 from __future__ import annotations
 
-import contextlib
-import os
-import sys
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from typing import Any
 
 import casadi as ca
 import numpy as np
 
 from .codegen import c_prefix, rk4_expr
-from .compiled import FastCall, compile_functions
+from .compiled import FastCall, compile_functions, openmp_threads_source, quiet_stderr
 from .errors import CodegenError
 from .sim_controllers import (
     Controller,
     SimulationError,
     as_rows,
+    disturbance_rows,
     linear_controller,
     lqr_hover_controller,
+    noise_rows,
 )
 from .sim_result import BatchResult, SimulationResult
 
@@ -352,30 +351,10 @@ class ClosedLoop:
 
     def _disturbance(self, disturbance: Any, steps: int) -> np.ndarray:
         s = self.sim
-        if disturbance is None:
-            return np.zeros((steps, s.nd))
-        if hasattr(disturbance, "sample"):
-            return np.asarray(disturbance.sample(np.arange(steps) * s.dt, s.disturbance_names), dtype=float)
-        return as_rows(disturbance, steps, s.nd, "disturbance")
+        return disturbance_rows(disturbance, steps, s.dt, s.disturbance_names)
 
     def _noise(self, noise: Any, n_ctrl: int, rng: np.random.Generator) -> np.ndarray:
-        s = self.sim
-        if noise is None:
-            return np.zeros((n_ctrl, s.n))
-        std = np.zeros(s.n)
-        if isinstance(noise, dict):
-            for name, v in noise.items():
-                if name not in s.state_names:
-                    raise SimulationError(f"noise: unknown output {name!r}; outputs are "
-                                          f"{', '.join(s.state_names)}")
-                std[s.state_names.index(name)] = float(v)
-        else:
-            std = np.asarray(noise, dtype=float).reshape(-1)
-            if std.size != s.n:
-                raise SimulationError(f"noise must be a dict name -> std or {s.n} standard deviations")
-        if np.any(std < 0) or not np.all(np.isfinite(std)):
-            raise SimulationError(f"noise standard deviations must be finite and >= 0, got {std}")
-        return rng.standard_normal((n_ctrl, s.n)) * std
+        return noise_rows(noise, n_ctrl, self.sim.state_names, rng)
 
     # -- running -----------------------------------------------------------------------------------
     def simulate(self, duration: float | None = None, *, steps: int | None = None, x0: Any = None,
@@ -584,10 +563,10 @@ class ClosedLoop:
         """Library of the chunk functions mapped over ``bl`` runs, parallel with OpenMP."""
         if bl not in self._maps:
             s = self.sim
-            with _quiet_stderr():  # CasADi's VM lacks OpenMP and says so; the generated C has it
+            with quiet_stderr():  # CasADi's VM lacks OpenMP and says so; the generated C has it
                 maps = [f.map(f"bcl_{f.name()[3:]}", "openmp", bl, [], []) for f in self._chunk_functions]
             name = f"{s.prefix}_clb"
-            helper = _THREADS_C.format(name=name)
+            helper = openmp_threads_source(name)
             flags = tuple(s._build["flags"] or ("-O1",))
             build = dict(s._build, flags=(*flags, "-fopenmp"))
             try:
@@ -603,35 +582,6 @@ class ClosedLoop:
                 setter.argtypes, setter.restype = [ctypes.c_int], ctypes.c_int
             self._maps[bl] = ({K: FastCall(lib[f"bcl_{K}"]) for K in CHUNKS}, setter, lib.info)
         return self._maps[bl]
-
-
-@contextlib.contextmanager
-def _quiet_stderr():
-    """Silence C-level stderr (file descriptor 2) inside the block."""
-    sys.stderr.flush()
-    saved = os.dup(2)
-    try:
-        with open(os.devnull, "w") as null:
-            os.dup2(null.fileno(), 2)
-            yield
-    finally:
-        os.dup2(saved, 2)
-        os.close(saved)
-
-
-_THREADS_C = """
-#ifdef _OPENMP
-#include <omp.h>
-#endif
-CASADI_SYMBOL_EXPORT int {name}_set_threads(int n) {{
-#ifdef _OPENMP
-  omp_set_num_threads(n);
-  return n;
-#else
-  return 1;
-#endif
-}}
-"""
 
 
 def compile_simulator(model: Any, dt: float = 1e-3, *, parameters: bool = False, cc: Any = None,
@@ -654,5 +604,3 @@ def compile_simulator(model: Any, dt: float = 1e-3, *, parameters: bool = False,
     """
     return Simulator(model, dt, parameters=parameters, cc=cc, flags=flags, cache=cache)
 
-
-Callback = Callable[[np.ndarray, np.ndarray, float], tuple[Any, Any]]
