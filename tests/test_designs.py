@@ -400,3 +400,15 @@ def test_designs_on_a_hexarotor():
     assert _max_real_pole_feedback(h.G, h.K) < 0 and _max_real_pole_feedback(h.G, h.K_full) < 0
     d = design_dob(hex_model)
     assert _max_real_pole_feedback(d.G, d.K) < 0
+
+
+def test_dob_rule_of_thumb_warning(model, hover, dobd):
+    from mheli_sym.designs import certify_design
+    from mheli_sym.designs_dob import DobSettings, design_dob
+
+    with pytest.warns(UserWarning, match=r"omega_c < 2 x cutoff") as rec:
+        fast = design_dob(model, op=hover, settings=DobSettings(q_bandwidth_ratio=2.5))
+    assert len([w for w in rec if "omega_c < 2" in str(w.message)]) == 1
+    # a faster Q than the rule allows costs robust stability (eq. 18 grows)
+    slow = certify_design(dobd, certify=False).robust_stability.value
+    assert certify_design(fast, certify=False).robust_stability.value > slow
