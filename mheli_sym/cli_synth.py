@@ -11,11 +11,15 @@ controller (inputs ``phi theta psi p q r phi_ref theta_ref psi_ref``, outputs ``
 its design data the plant it was designed on (``plant``), the kind, the airframe and the design summary,
 so that ``mheli certify`` can recompute S and T.
 
+``--certify`` also certifies eqs. (18)/(20) with the default weights and stores the two bounded-real
+certificates in the file (``certificates`` of the controller format).
+
 ``mheli certify ctrl.json [--vhf TF] [--vlf TF] [--rho R] [--point input|output]`` prints the eq. (18)
 and eq. (20) values of section 5 with their bounded-real certificates: exit code 0 when both hold and
 both certificates re-verify, 1 when not, 2 on bad input. ``TF`` is ``"tf:[num],[den]"`` or a rational
 expression in ``s`` such as ``"(s+1)/(0.1*s+1)"`` (parsed safely, :func:`mheli_sym.designs_tf.parse_tf`).
-The defaults are documented in :mod:`mheli_sym.designs`.
+The defaults are documented in :mod:`mheli_sym.designs`. Certificates stored in the file are
+re-verified from their JSON text too (reported, not part of the exit code: the fresh computation is).
 """
 
 from __future__ import annotations
@@ -48,6 +52,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     h.add_argument("--crossover", type=float, default=None,
                    help="target crossover of the shaped loops [rad/s] (default 4)")
     h.add_argument("--factor", type=float, default=1.1, help="gamma / gamma_min (default 1.1)")
+    h.add_argument("--certify", action="store_true",
+                   help="also certify eqs. (18)/(20) with the default weights and store the certificates")
     h.add_argument("--json", action="store_true", help="print the design summary as JSON")
     h.set_defaults(func=_cmd_synth_hinf)
 
@@ -57,6 +63,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     d.add_argument("--rate", type=float, default=None,
                    help="body rate of the nominal-model trims [rad/s] (default 2)")
     d.add_argument("--no-lead", action="store_true", help="omit the lead compensator of eq. (14)")
+    d.add_argument("--certify", action="store_true",
+                   help="also certify eqs. (18)/(20) with the default weights and store the certificates")
     d.add_argument("--json", action="store_true", help="print the design summary as JSON")
     d.set_defaults(func=_cmd_synth_dob)
 
@@ -107,7 +115,22 @@ def _save(args: argparse.Namespace, design: Any, summary: dict[str, Any], extra:
         "summary": summary,
         **extra,
     }
-    save_controller(args.out, design.controller, design=data)
+    certificates = {}
+    if getattr(args, "certify", False):
+        from .designs import certify_design
+
+        res = certify_design(design)
+        certificates = {k: c for k, c in res.certificates.items() if c is not None}
+        data["certification"] = {
+            "weights": "defaults of mheli_sym.designs", "point": res.point, "rho": res.rho,
+            "v_hf": res.v_hf, "v_lf": res.v_lf, "certified": res.certified,
+            "eq18": float(res.robust_stability.value), "eq20": float(res.mixed_sensitivity.value),
+            "info": res.certificate_info,
+        }
+        summary["eq18"] = float(res.robust_stability.value)
+        summary["eq20"] = float(res.mixed_sensitivity.value)
+        summary["certified"] = "yes" if res.certified else "no"
+    save_controller(args.out, design.controller, design=data, certificates=certificates)
     if args.json:
         print(json.dumps({"out": str(args.out), "kind": design.kind, **summary}, indent=1))
     else:
@@ -228,13 +251,26 @@ def _cmd_certify(args: argparse.Namespace) -> int:
     design = load_design(args.file)
     result = certify_design(design, V_hf, V_lf, rho, point=args.point)
     out = result.to_dict()
+    out["stored_certificates"] = _stored_certificates(args.file)
     if args.out:
         write_atomic(args.out, json.dumps(out, indent=1, allow_nan=False) + "\n")
     if args.json:
         print(json.dumps(out, indent=1, allow_nan=False))
     else:
         _print_result(args.file, result)
+        for name, ok in out["stored_certificates"].items():
+            print(f"  stored certificate {name} (from 'mheli synth --certify'): "
+                  f"{'re-verified' if ok else 'does NOT verify (changed or corrupt)'}")
     return 0 if result.certified else 1
+
+
+def _stored_certificates(path: str) -> dict[str, bool]:
+    """Re-verify the certificates stored in a controller file from their JSON text (digest included)."""
+    from synthesis.certify import verify_json
+    from synthesis.serialize import load_controller
+
+    cf = load_controller(path)
+    return {name: bool(verify_json(text).passed) for name, text in cf.certificate_json.items()}
 
 
 def _print_result(path: str, result: Any) -> None:

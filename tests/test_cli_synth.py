@@ -155,3 +155,18 @@ def test_synth_dob_then_certify_values(tmp_path, capsys):
         np.testing.assert_allclose(np.asarray(loaded.K(1j * w)), np.asarray(d.K(1j * w)), rtol=1e-9)
     res = certify_design(loaded, certify=False)
     assert res.robust_stability.passed
+
+
+def test_synth_certify_stores_certificates_and_tampering_is_detected(tmp_path, capsys):
+    out = tmp_path / "hc.json"
+    assert main(["synth", "hinf", AIRFRAME, "--out", str(out), "--certify"]) == 0
+    capsys.readouterr()
+    d = json.loads(out.read_text())
+    assert set(d["certificates"]) == {"eq18", "eq20"}
+    assert d["design"]["certification"]["certified"] is True
+    assert main(["certify", str(out), "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["stored_certificates"] == {"eq18": True, "eq20": True}
+    d["certificates"]["eq18"]["gamma"] *= 0.5  # claim a smaller bound than was proven
+    out.write_text(json.dumps(d))
+    assert main(["certify", str(out), "--json"]) == 0  # the fresh computation still certifies
+    assert json.loads(capsys.readouterr().out)["stored_certificates"] == {"eq18": False, "eq20": True}
