@@ -293,6 +293,20 @@ def claims(metrics: dict) -> tuple[dict, ...]:
         "" if both else "a 6 rad/s^2 pulse on roll and pitch at once is more than the design that failed "
         "rejects: with its low attitude crossover the pulse tilts the vehicle by tens of degrees (Fig. 12) and "
         "the loop, with saturated motors and the lightly damped guidance mode, is lost"))
+    hi = {}
+    for n, x in (("H-inf", h), ("DOB", d)):
+        reg = x["stable_region"]
+        ws = sorted(reg, key=float)
+        hi[n] = (reg[ws[0]], reg[ws[-1]], ws[0], ws[-1])
+    kmax = max(float(k) for k in h["sweep"]["k_d"])
+    verdicts = [None if (v[0] == v[1] == kmax or v[2] == v[3]) else v[1] > v[0] for v in hi.values()]
+    ok = False if False in verdicts else (None if None in verdicts else True)
+    rows.append(_row(
+        "Both designs handle high-frequency perturbations better", "Figs. 12(c, d): both methods handle "
+        "high-frequency uncertainties better", "; ".join(f"{n}: bounded up to k_d = {v[0]:g} at omega_d = {v[2]}, "
+                                                        f"{v[1]:g} at omega_d = {v[3]}" for n, v in hi.items()),
+        ok, "compares the stable k_d at the lowest and the highest omega_d of the grid (n/a when both reach "
+        "the largest k_d of the grid)"))
     tol = -_db(h["sigma_T_10"])
     rows.append(_row(
         "H-infinity tolerates about 10 dB of uncertainty at 10 rad/s", "almost 10 dB at 10 rad/s (Fig. 5)",
@@ -343,7 +357,7 @@ def run_paper(
     from .model import UniversalModel
     from .report import paper_report, write_json
     from .simulate import compile_simulator
-    from .sweep import LoopRecipe, controller_data, run_sweep
+    from .sweep import LoopRecipe, controller_data, dask_client, run_sweep
     from .trajectory import circle
 
     st = settings if settings is not None else (PaperSettings.quick() if quick else PaperSettings())
@@ -408,12 +422,22 @@ def run_paper(
     # ---------------------------------------------------------------- sweeps
     t0 = time.perf_counter()
     sweeps = {}
-    for n in compiled:
-        rec = LoopRecipe(af, controller_data(ctrl[n]), op, traj, gains, st.dt, st.control_dt, tuple(st.channels),
-                         st.error_bound, 1.2, n)
-        sweeps[n] = run_sweep(rec, st.k_d, st.omega_d, dask=dask, batch=st.batch, threads=st.threads,
-                              loop=compiled[n] if dask is None else None,
-                              progress=prog.bar(f"sweep {n} ({len(st.k_d)} x {len(st.omega_d)})"))
+    client = cluster = None
+    if dask is not None:
+        prog.step(f"connecting to dask ({dask})")
+        client, cluster = dask_client(dask)
+    try:
+        for n in compiled:
+            rec = LoopRecipe(af, controller_data(ctrl[n]), op, traj, gains, st.dt, st.control_dt,
+                             tuple(st.channels), st.error_bound, 1.2, n)
+            sweeps[n] = run_sweep(rec, st.k_d, st.omega_d, client=client, batch=st.batch, threads=st.threads,
+                                  loop=compiled[n] if client is None else None,
+                                  progress=prog.bar(f"sweep {n} ({len(st.k_d)} x {len(st.omega_d)})"))
+    finally:
+        if client is not None:
+            client.close()
+        if cluster is not None:
+            cluster.close()
     secs["sweeps"] = time.perf_counter() - t0
 
     # ---------------------------------------------------------------- metrics

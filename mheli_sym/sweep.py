@@ -30,7 +30,8 @@ import numpy as np
 
 from .errors import MheliError
 
-__all__ = ["LoopRecipe", "SweepError", "SweepResult", "controller_data", "controller_system", "run_sweep",
+__all__ = ["LoopRecipe", "SweepError", "SweepResult", "controller_data", "controller_system", "dask_client",
+           "run_sweep",
            "stable_region"]
 
 
@@ -185,6 +186,12 @@ def _grid(values: Sequence[float], name: str) -> np.ndarray:
     if a.size == 0 or not np.all(np.isfinite(a)) or np.any(a < 0):
         raise SweepError(f"{name} must be a non-empty list of finite numbers >= 0, got {values!r}")
     return a
+
+
+def dask_client(address: str) -> tuple[Any, Any]:
+    """``(client, cluster)`` for ``"local"`` (a LocalCluster on 127.0.0.1, cluster to close after the
+    client) or ``"tcp://HOST:PORT"`` (cluster None). Raises :class:`SweepError` without dask."""
+    return _dask_client(address)
 
 
 def _dask_client(address: str) -> tuple[Any, Any]:
