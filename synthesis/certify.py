@@ -27,11 +27,10 @@ from .lmi import (
     LMI_KINDS,
     _jacobi,
     balancing_scaling,
+    brl_central_solution,
     brl_riccati_candidates,
     lmi_error_bound,
-    lmi_expression,
     lmi_matrix,
-    solve_sdp,
 )
 from .norms import hinfnorm, is_stable, ss_data
 
@@ -43,6 +42,9 @@ __all__ = [
     "verify_json",
     "lmi_error_bound",
 ]
+
+#: ``method="auto"`` of :func:`bounded_real_certificate` solves the SDP up to this many states
+AUTO_SDP_MAX_STATES = 24
 
 FORMAT = "synthesis.certificate"
 VERSION = 1
@@ -386,7 +388,8 @@ def bounded_real_certificate(
     margin: float = 1e-9,
     solver: str = "CLARABEL",
     metadata: dict[str, Any] | None = None,
-    riccati_fallback: bool = True,
+    method: str = "auto",
+    fallback: bool = True,
     **solver_options: Any,
 ) -> Certificate:
     """Certify ``||sys||_inf < gamma`` by solving the bounded-real (or KYP) LMI.
@@ -409,10 +412,15 @@ def bounded_real_certificate(
         cvxpy solver (Clarabel by default).
     metadata : dict, optional
         Stored in the certificate.
-    riccati_fallback : bool
-        If the SDP fails or its solution does not verify (typical for gamma within ~1e-5 of the norm),
-        construct ``X`` from the strict bounded-real Riccati equation instead (``solver = "riccati"``);
-        the certificate is verified in numpy either way.
+    method : {"auto", "sdp", "riccati"}
+        How ``X`` is found: ``"sdp"`` solves the LMI with cvxpy/Clarabel (most central solution);
+        ``"riccati"`` takes the stabilising solution of the strict bounded-real Riccati equation
+        (:func:`synthesis.lmi.brl_riccati_candidates`, O(n^3), no SDP); ``"auto"`` uses the SDP up to
+        :data:`AUTO_SDP_MAX_STATES` states and the Riccati construction above (the SDP costs ~1 s at
+        20 states and ~15 s at 40 with Clarabel). Either way the certificate is verified in numpy.
+    fallback : bool
+        If the chosen method fails or its X does not verify (typical for gamma within ~1e-5 of the
+        norm), try the other one.
     **solver_options
         Passed to :func:`synthesis.lmi.solve_sdp`.
 
@@ -432,6 +440,8 @@ def bounded_real_certificate(
     """
     if form not in ("bounded_real", "kyp"):
         raise SynthesisError(f"form must be 'bounded_real' or 'kyp', got {form!r}")
+    if method not in ("auto", "sdp", "riccati"):
+        raise SynthesisError(f"method must be 'auto', 'sdp' or 'riccati', got {method!r}")
     try:
         gamma = float(gamma)
     except (TypeError, ValueError) as exc:
@@ -463,69 +473,68 @@ def bounded_real_certificate(
         raw = float(np.linalg.eigvalsh(-cert.lmi())[0])
         cert = _replace_margins(cert, raw, math.inf)
         return _checked(cert, margin, "static system")
-    import cvxpy as cp
-
     # state scaling T = c diag(t) (powers of two): balance A, then equalise ||B|| and ||C||
     t = balancing_scaling(A)
     Bt, Ct = B / t[:, None], C * t[None, :]
     nb, nc = np.linalg.norm(Bt), np.linalg.norm(Ct)
     if nb > 0 and nc > 0:
         t = t * np.exp2(np.round(0.5 * np.log2(nb / nc)))
-    Ab = A * t[None, :] / t[:, None]
-    # normalise the bound to 1: G / gamma = (C / sqrt(gamma)) (sI - A)^-1 (B / sqrt(gamma)) + D / gamma;
-    # the LMIs of G / gamma at 1 are congruent to those of G at gamma with X = X_1 (bounded-real form)
-    # and X = gamma X_1 (KYP form)
-    rg = math.sqrt(gamma)
-    Bb = B / t[:, None] / rg
-    Cb = C * t[None, :] / rg
-    Db = D / gamma
-    Xb = cp.Variable((n, n), symmetric=True)
-    s = cp.Variable()
-    M = lmi_expression(kind, Ab, Bb, Cb, Db, Xb, 1.0)
-    dim = M.shape[0]
-    prob = cp.Problem(cp.Maximize(s), [Xb >> s * np.eye(n), M << -s * np.eye(dim), s <= 1.0])
     what = f"{form} LMI at gamma = {gamma:.6g} (||sys||_inf = {nr.value:.6g})"
-    try:
-        sol = solve_sdp(prob, solver=solver, what=what, **solver_options)
-        if s.value is None or Xb.value is None:
-            raise SolverError(f"{what}: the solver returned no solution", status=sol.status)
-        if float(s.value) <= 0:
-            raise InfeasibleError(
-                f"{what}: the best margin is {float(s.value):.3e} <= 0: gamma is too close to the norm "
-                f"for a numerically valid certificate; increase gamma (solver status: {sol.status})"
-            )
-        Xbv = 0.5 * (Xb.value + Xb.value.T)
-        X = Xbv / (t[:, None] * t[None, :])  # X = T^-1 X_b T^-1 (exact: powers of two)
-        if form == "kyp":
-            X = gamma * X
-        cert = Certificate(kind, A, B, C, D, gamma, X, dt, sol.solver, sol.status, sol.iterations,
-                           scaling=tuple(float(v) for v in t), norm=nr.value, metadata=meta)
-        raw_lmi, raw_x, *_ = cert._margins()
-        cert = _replace_margins(cert, raw_lmi, raw_x)
-        return _checked(cert, margin, what)
-    except (SolverError, InfeasibleError) as exc:
-        if not riccati_fallback:
-            raise
-        sdp_error = exc
-    # gamma is above the norm (checked by hinfnorm), so the failure is numerical: construct X from the
-    # strict bounded-real Riccati equation instead and verify it the same way
-    cert = _riccati_certificate(kind, A, B, C, D, gamma, dt, t, nr.value, meta, margin,
-                                getattr(sdp_error, "status", None) or "failed")
-    if cert is None:
-        raise SolverError(
-            f"{sdp_error}; the strict Riccati construction of X did not pass the numpy verification "
-            "either (at this gap the LMI margin is below the floating-point error bound of its "
-            f"assembly): certify a slightly larger gamma, e.g. {gamma * (1 + 1e-4):.10g}",
-            status=getattr(sdp_error, "status", None) or "failed",
-        ) from sdp_error
-    return cert
+    primary = method if method != "auto" else ("sdp" if n <= AUTO_SDP_MAX_STATES else "riccati")
+    if primary == "sdp":
+        try:
+            return _sdp_certificate(kind, A, B, C, D, gamma, dt, t, nr.value, meta, margin, what,
+                                    solver, solver_options)
+        except (SolverError, InfeasibleError) as exc:
+            if not fallback:
+                raise
+            first_error: Exception = exc
+        # gamma is above the norm (checked by hinfnorm), so the failure is numerical: construct X
+        # from the strict bounded-real Riccati equation instead and verify it the same way
+        cert = _riccati_certificate(kind, A, B, C, D, gamma, dt, t, nr.value, meta, margin,
+                                    f"SDP: {getattr(first_error, 'status', None) or 'failed'}")
+        if cert is not None:
+            return cert
+    else:
+        cert = _riccati_certificate(kind, A, B, C, D, gamma, dt, t, nr.value, meta, margin, "primary")
+        if cert is not None:
+            return cert
+        first_error = SolverError(
+            f"{what}: no strict Riccati solution passed the numpy verification", status="riccati")
+        if fallback:
+            try:
+                return _sdp_certificate(kind, A, B, C, D, gamma, dt, t, nr.value, meta, margin, what,
+                                        solver, solver_options)
+            except (SolverError, InfeasibleError) as exc:
+                first_error = exc
+    raise SolverError(
+        f"{first_error}; neither the SDP nor the strict Riccati construction of X passed the numpy "
+        "verification (at this gap the LMI margin is below the floating-point error bound of its "
+        f"assembly): certify a slightly larger gamma, e.g. {gamma * (1 + 1e-4):.10g}",
+        status=getattr(first_error, "status", None) or "failed",
+    ) from first_error
+
+
+def _sdp_certificate(kind, A, B, C, D, gamma, dt, t, norm, meta, margin, what, solver, solver_options):
+    """Certificate from the most central SDP solution (:func:`synthesis.lmi.brl_central_solution`)."""
+    X, sol, s = brl_central_solution(kind, A, B, C, D, gamma, t, solver=solver, what=what, **solver_options)
+    if s <= 0:
+        raise InfeasibleError(
+            f"{what}: the best margin is {s:.3e} <= 0: gamma is too close to the norm "
+            f"for a numerically valid certificate; increase gamma (solver status: {sol.status})"
+        )
+    cert = Certificate(kind, A, B, C, D, gamma, X, dt, sol.solver, sol.status, sol.iterations,
+                       scaling=tuple(float(v) for v in t), norm=norm, metadata=meta)
+    raw_lmi, raw_x, *_ = cert._margins()
+    cert = _replace_margins(cert, raw_lmi, raw_x)
+    return _checked(cert, margin, what)
 
 
 def _riccati_certificate(kind, A, B, C, D, gamma, dt, t, norm, meta, margin, sdp_status):
     """First verifying certificate from :func:`synthesis.lmi.brl_riccati_candidates`, else None."""
     for eps, X in brl_riccati_candidates(kind, A, B, C, D, gamma, t, norm):
         cert = Certificate(kind, A, B, C, D, gamma, X, dt, "riccati",
-                           f"riccati eps={eps:.3g} (SDP: {sdp_status})", 0,
+                           f"riccati eps={eps:.3g} ({sdp_status})", 0,
                            scaling=tuple(float(v) for v in t), norm=norm, metadata=meta)
         raw_lmi, raw_x, *_ = cert._margins()
         cert = _replace_margins(cert, raw_lmi, raw_x)

@@ -50,6 +50,7 @@ __all__ = [
     "lmi_expression",
     "balancing_scaling",
     "brl_riccati_candidates",
+    "brl_central_solution",
     "lmi_error_bound",
     "LMI_KINDS",
 ]
@@ -429,3 +430,51 @@ def brl_riccati_candidates(kind: str, A, B, C, D, gamma: float, t: np.ndarray, n
             continue
         Xk = 0.5 * (Xk + Xk.T) / (t[:, None] * t[None, :])
         yield eps, (Xk if kind.startswith("kyp") else Xk / gamma)  # KYP X = gamma * (bounded-real X)
+
+
+def brl_central_solution(
+    kind: str, A, B, C, D, gamma: float, t: np.ndarray, *, solver: str = "CLARABEL",
+    what: str = "bounded-real LMI", **solver_options: Any,
+) -> tuple[np.ndarray, SdpSolution, float]:
+    """Most central solution of the bounded-real (or KYP) LMI by an SDP.
+
+    Solves ``max s  s.t.  X_b >= s I,  M(X_b) <= -s I,  s <= 1`` for the system scaled by the state
+    scaling ``T = diag(t)`` (:func:`balancing_scaling`) and normalised to a unit bound:
+    ``G / gamma = (C / sqrt(gamma)) (sI - A)^-1 (B / sqrt(gamma)) + D / gamma``, whose LMIs at 1 are
+    congruent to those of ``G`` at gamma with ``X = X_1`` (bounded-real form) and ``X = gamma X_1``
+    (KYP form).
+
+    Returns
+    -------
+    X : numpy.ndarray, shape (n, n)
+        In the caller's coordinates (``X = T^-1 X_b T^-1``, exact for power-of-two ``t``).
+    solution : SdpSolution
+    s : float
+        The optimal margin (<= 0: infeasible at this gamma in floating point).
+
+    Raises
+    ------
+    InfeasibleError, SolverError
+        From :func:`solve_sdp`.
+    """
+    import cvxpy as cp
+
+    n = A.shape[0]
+    Ab = A * t[None, :] / t[:, None]
+    rg = math.sqrt(gamma)
+    Bb = B / t[:, None] / rg
+    Cb = C * t[None, :] / rg
+    Db = D / gamma
+    Xb = cp.Variable((n, n), symmetric=True)
+    s = cp.Variable()
+    M = lmi_expression(kind, Ab, Bb, Cb, Db, Xb, 1.0)
+    dim = M.shape[0]
+    prob = cp.Problem(cp.Maximize(s), [Xb >> s * np.eye(n), M << -s * np.eye(dim), s <= 1.0])
+    sol = solve_sdp(prob, solver=solver, what=what, **solver_options)
+    if s.value is None or Xb.value is None:
+        raise SolverError(f"{what}: the solver returned no solution", status=sol.status)
+    Xbv = 0.5 * (Xb.value + Xb.value.T)
+    X = Xbv / (t[:, None] * t[None, :])
+    if kind.startswith("kyp"):
+        X = gamma * X
+    return X, sol, float(s.value)

@@ -199,9 +199,9 @@ def test_riccati_fallback_when_the_sdp_fails(form, discrete):
     sys = random_stable(11, 6, 2, 2, discrete=discrete)
     gamma = hinfnorm(sys).value * (1 + 1e-3)
     with pytest.raises(SolverError, match="MaxIterations") as info:
-        bounded_real_certificate(sys, gamma, form=form, riccati_fallback=False, max_iter=1)
+        bounded_real_certificate(sys, gamma, form=form, method="sdp", fallback=False, max_iter=1)
     assert info.value.status == "MaxIterations"
-    cert = bounded_real_certificate(sys, gamma, form=form, max_iter=1)
+    cert = bounded_real_certificate(sys, gamma, form=form, method="sdp", max_iter=1)
     assert cert.solver == "riccati" and "MaxIterations" in cert.status
     assert cert.verify().passed and verify_json(cert.to_json()).passed
 
@@ -212,3 +212,19 @@ def test_metadata_is_json_checked():
     assert json.loads(cert.to_json())["metadata"] == {"rho": 0.5, "w": [0, 1, 2]}
     with pytest.raises(SynthesisError, match="metadata f"):
         bounded_real_certificate(sys, 2.0, metadata={"f": object()})
+
+
+def test_riccati_method_on_a_larger_system():
+    rng = np.random.default_rng(12)
+    n = 30
+    A = rng.standard_normal((n, n))
+    A -= (np.linalg.eigvals(A).real.max() + 0.3) * np.eye(n)
+    sys = control.ss(A, rng.standard_normal((n, 2)), rng.standard_normal((3, n)), rng.standard_normal((3, 2)))
+    norm = hinfnorm(sys).value
+    cert = bounded_real_certificate(sys, norm * (1 + 1e-4))  # auto: Riccati above 24 states
+    assert cert.solver == "riccati" and cert.verify().passed
+    assert verify_json(cert.to_json()).passed
+    k = bounded_real_certificate(sys, norm * (1 + 1e-4), form="kyp", method="riccati")
+    assert k.kind == "kyp" and k.verify().passed
+    with pytest.raises(SynthesisError, match="method"):
+        bounded_real_certificate(sys, 2 * norm, method="newton")
