@@ -55,7 +55,8 @@ class PaperSettings:
         off in the quick run, where the norms are computed without certificates).
     """
 
-    k_d: tuple[float, ...] = (0.5, 1.0, 2.0, 3.0, 4.0, 6.0, 8.0, 10.0, 15.0, 20.0, 30.0, 40.0, 60.0, 80.0)
+    k_d: tuple[float, ...] = (0.5, 1.0, 2.0, 3.0, 4.0, 6.0, 8.0, 10.0, 15.0, 20.0, 30.0, 40.0, 60.0, 80.0, 120.0,
+                              160.0, 240.0)
     omega_d: tuple[float, ...] = (0.25, 0.5, 1.0, 2.0, 4.0, 6.0, 10.0, 15.0, 20.0)
     radius: float = 10.0
     speed: float = 4.0
