@@ -297,6 +297,23 @@ def _local_peaks(resp: _Response, w0: np.ndarray, width: np.ndarray, steps: int 
     return best_w, best_g
 
 
+def _parabola(resp: _Response, w0: float, g0: float, h: float) -> float:
+    """Vertex of the parabola through ``sigma_max`` at ``w0 - h, w0, w0 + h`` if it is a better point.
+
+    One vectorised evaluation; only accelerates the level-set iteration (never lowers the bound).
+    """
+    if not (h > 0 and math.isfinite(h)) or w0 - h < 0:
+        return w0
+    gl, gv, gr = resp.many(np.array([w0 - h, w0 + 0.0, w0 + h]))
+    curv = gl - 2.0 * gv + gr
+    cands = [(g0, w0), (gl, w0 - h), (gr, w0 + h)]
+    if curv < 0:
+        wv = w0 + 0.5 * h * (gl - gr) / curv
+        if abs(wv - w0) <= 2.0 * h:
+            cands.append((float(resp.many(np.array([wv]))[0]), wv))
+    return max(cands)[1]
+
+
 def _hamiltonian_factory(A, B, C, D):
     """Return ``H(gamma)`` of eq. (3) of [1] (``gamma > sigma_max(D)``) with gamma-independent parts
     precomputed through the SVD ``D = U diag(s) W'``::
@@ -387,7 +404,11 @@ def _hinf_level_set(A, B, C, D, tol: float, lam, V) -> tuple[float, float, float
         near = np.argmin(np.abs(np.abs(lam)[None, :] - w0[:, None]), axis=1)
         w_peak, _ = _local_peaks(resp, w0, np.abs(lam[near].real))
     else:
-        w_peak = float(cands[int(np.argmax(g))])
+        k = int(np.argmax(g))
+        w_peak = float(cands[k])
+        if w_peak > 0:
+            near = lam[int(np.argmin(np.abs(np.abs(lam) - w_peak)))]
+            w_peak = _parabola(resp, w_peak, float(g[k]), 0.5 * abs(near.real))
     gamma_lb = resp.exact(w_peak)
     if sig_d >= gamma_lb:
         gamma_lb, w_peak = sig_d, math.inf
@@ -411,8 +432,11 @@ def _hinf_level_set(A, B, C, D, tol: float, lam, V) -> tuple[float, float, float
         gm = resp.many(mids)
         k = int(np.argmax(gm))
         wk = float(mids[k])
-        if refine and w.size > 1 and gm[k] > gamma:  # progress: polish the new peak locally
-            wk, _ = _local_peaks(resp, np.array([wk]), np.array([0.25 * (w[k + 1] - w[k])]))
+        if w.size > 1 and gm[k] > gamma:  # progress: polish the new peak locally
+            if refine:
+                wk, _ = _local_peaks(resp, np.array([wk]), np.array([0.25 * (w[k + 1] - w[k])]))
+            else:
+                wk = _parabola(resp, wk, float(gm[k]), 0.25 * (w[k + 1] - w[k]))
         gk = resp.exact(wk)
         if gk > gamma_lb:
             improved = gk > gamma
