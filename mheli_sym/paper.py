@@ -358,9 +358,11 @@ def run_paper(
     from .model import UniversalModel
     from .report import paper_report, write_json
     from .simulate import compile_simulator
-    from .sweep import LoopRecipe, controller_data, dask_client, run_sweep
+    from .sweep import LoopRecipe, check_dask, controller_data, dask_client, run_sweep
     from .trajectory import circle
 
+    if dask is not None:
+        check_dask(dask)        # fail before minutes of work
     st = settings if settings is not None else (PaperSettings.quick() if quick else PaperSettings())
     if not isinstance(st, PaperSettings):
         raise PaperError(f"settings must be a PaperSettings, got {type(st).__name__}")

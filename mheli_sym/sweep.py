@@ -30,7 +30,7 @@ import numpy as np
 
 from .errors import MheliError
 
-__all__ = ["LoopRecipe", "SweepError", "SweepResult", "controller_data", "controller_system", "dask_client",
+__all__ = ["LoopRecipe", "SweepError", "SweepResult", "controller_data", "controller_system", "check_dask", "dask_client",
            "run_sweep",
            "stable_region"]
 
@@ -194,19 +194,26 @@ def dask_client(address: str) -> tuple[Any, Any]:
     return _dask_client(address)
 
 
-def _dask_client(address: str) -> tuple[Any, Any]:
+def check_dask(address: str) -> None:
+    """Raise :class:`SweepError` unless dask.distributed imports and ``address`` is a valid choice."""
     try:
-        from distributed import Client, LocalCluster
+        import distributed  # noqa: F401
     except ImportError:
         raise SweepError("--dask needs the optional dask extra: pip install 'mheli-sym[dask]' "
                          "(dask and distributed)") from None
+    if not isinstance(address, str) or not (address == "local" or address.startswith(("tcp://", "tls://"))):
+        raise SweepError(f"dask address must be 'local' or 'tcp://HOST:PORT', got {address!r}")
+
+
+def _dask_client(address: str) -> tuple[Any, Any]:
+    check_dask(address)
+    from distributed import Client, LocalCluster
+
     if address == "local":
         cluster = LocalCluster(n_workers=1, threads_per_worker=1, processes=False, protocol="tcp",
                                host="127.0.0.1",
                                dashboard_address=None)
         return Client(cluster), cluster
-    if not address.startswith(("tcp://", "tls://")):
-        raise SweepError(f"dask address must be 'local' or 'tcp://HOST:PORT', got {address!r}")
     try:
         return Client(address, timeout=10), None
     except OSError as exc:

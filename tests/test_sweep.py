@@ -101,3 +101,19 @@ def test_bad_inputs_are_named(recipe):
         run_sweep(recipe, K_D, OMEGA_D, batch=0)
     with pytest.raises(SweepError, match="dask address must be 'local' or 'tcp://HOST:PORT'"):
         run_sweep(recipe, K_D, OMEGA_D, dask="localhost:8786")
+
+
+def test_missing_dask_is_a_clear_error(recipe, monkeypatch):
+    import sys
+
+    monkeypatch.setitem(sys.modules, "distributed", None)   # import distributed -> ImportError
+    with pytest.raises(SweepError, match=r"pip install 'mheli-sym\[dask\]'"):
+        run_sweep(recipe, K_D, OMEGA_D, dask="local")
+
+
+def test_cli_rejects_a_bad_dask_address_before_working(tmp_path, capsys):
+    from mheli_sym.cli import main
+
+    assert main(["paper", "--quick", "--dask", "8786", "--out", str(tmp_path), "--no-progress"]) == 2
+    assert "dask address must be 'local' or 'tcp://HOST:PORT'" in capsys.readouterr().err
+    assert not (tmp_path / "metrics.json").exists()
