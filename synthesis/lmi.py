@@ -159,6 +159,7 @@ def solve_sdp(
     if not isinstance(problem, cp.Problem):
         raise SynthesisError(f"problem must be a cvxpy.Problem, got {type(problem).__name__}")
     solver = str(solver).upper()
+    raw = None
     try:
         data, chain, inverse_data = problem.get_problem_data(solver, verbose=False)
         raw = chain.solver.solve_via_data(data, False, verbose, solver_options)
@@ -171,7 +172,12 @@ def solve_sdp(
             warnings.simplefilter("ignore", UserWarning)
             problem.unpack_results(raw, chain, inverse_data)
     except cp.error.SolverError as exc:
-        raise SolverError(f"{what}: solver {solver} failed ({exc})", status="SolverError") from exc
+        status = _raw_status(raw, "SolverError") if raw is not None else "SolverError"
+        iters = int(getattr(raw, "iterations", 0) or 0) if raw is not None else 0
+        _, advice = _CLARABEL_ADVICE.get(status, ("error", "try another solver or rescale the problem"))
+        raise SolverError(
+            f"{what}: {solver} failed after {iters} iterations; {advice}", status=status
+        ) from exc
     except cp.error.DCPError as exc:  # pragma: no cover - programming error in the caller's problem
         raise SynthesisError(f"{what}: the problem is not a convex (DCP) problem: {exc}") from exc
     except (TypeError, ValueError) as exc:

@@ -228,3 +228,33 @@ def test_riccati_method_on_a_larger_system():
     assert k.kind == "kyp" and k.verify().passed
     with pytest.raises(SynthesisError, match="method"):
         bounded_real_certificate(sys, 2 * norm, method="newton")
+
+
+class _StatusProxy:
+    """A Clarabel solution with its status replaced (to exercise the status mapping)."""
+
+    def __init__(self, raw, status):
+        self._raw, self.status = raw, status
+
+    def __getattr__(self, name):
+        return getattr(self._raw, name)
+
+
+@pytest.mark.parametrize("status", ["InsufficientProgress", "AlmostSolved", "NumericalError"])
+def test_solver_status_mapping_of_inexact_outcomes(monkeypatch, status):
+    from cvxpy.reductions.solvers.conic_solvers.clarabel_conif import CLARABEL
+
+    original = CLARABEL.solve_via_data
+
+    def fake(self, *args, **kwargs):
+        return _StatusProxy(original(self, *args, **kwargs), status)
+
+    monkeypatch.setattr(CLARABEL, "solve_via_data", fake)
+    X = cp.Variable((2, 2), symmetric=True)
+    prob = cp.Problem(cp.Maximize(cp.trace(X)), [X << np.eye(2)])
+    with pytest.raises(SolverError, match="try|rescale|balance|accept_inaccurate") as info:
+        solve_sdp(prob, what="status test")
+    assert info.value.status == status and status in str(info.value)
+    if status == "AlmostSolved":
+        sol = solve_sdp(prob, accept_inaccurate=True)
+        assert sol.status == "AlmostSolved" and sol.cvxpy_status == "optimal_inaccurate"
