@@ -20,6 +20,18 @@ if and only if ``j w`` is an eigenvalue of the Hamiltonian ``H(gamma)`` (eq. (3)
 
 Discrete-time systems are mapped to continuous time by the bilinear transform ``s = (z - 1)/(z + 1)``,
 which maps the unit circle onto the imaginary axis and preserves the norm (``w_d = 2 atan(w_c) / dt``).
+
+Implementation notes. The state is scaled by LAPACK ``dgebal`` (powers of two) first. The lower
+bound of step 1 of [1] evaluates ``G`` at 0 and at the moduli and imaginary parts of all poles
+(vectorised through the eigen-decomposition of ``A`` when its eigenvector matrix has 1-norm condition
+number < 1e8, else by linear solves). Between Hamiltonian eigenvalue problems the peak is polished
+locally (a three-point parabola; above 40 states a safeguarded secant iteration on
+``d sigma_max / dw`` with the derivative ``Re(u^H dG/dw v)``), which only raises the lower bound: the
+stopping test remains the absence of imaginary-axis eigenvalues of ``H((1 + 2 tol) lower)``, so the
+result is certified by the Hamiltonian test whatever the polishing does. Imaginary eigenvalues are
+detected with a loose relative threshold (1e-6); spurious ones only cost midpoint evaluations, and the
+iteration also stops when no midpoint exceeds the level (in exact arithmetic one does when the level is
+below the norm, [2]).
 """
 
 from __future__ import annotations
