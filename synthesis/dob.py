@@ -161,12 +161,34 @@ def _siso_tf(sys: Any, name: str) -> tuple[np.ndarray, np.ndarray, control.State
     if D.shape != (1, 1):
         raise SynthesisError(f"{name} must be SISO (one input, one output), got {D.shape[1]} inputs and "
                              f"{D.shape[0]} outputs; build one DOB per channel")
-    tf = control.tf(control.StateSpace(A, B, C, D)).minreal(1e-7)
-    num = _trim(np.atleast_1d(np.asarray(tf.num[0][0], dtype=float)))
-    den = _trim(np.atleast_1d(np.asarray(tf.den[0][0], dtype=float)))
+    # Convert in the scaled frequency z = s / ws so that round-off trimming and cancellation are
+    # scale-free (with s itself, a filter at 300 rad/s has a leading coefficient tau^m ~ 1e-15).
+    eig = np.abs(np.linalg.eigvals(A)) if A.size else np.zeros(0)
+    eig = eig[eig > 1e-8 * eig.max()] if eig.size else eig  # integrators (and their round-off) excluded
+    ws = float(np.exp(np.mean(np.log(eig)))) if eig.size else 1.0
+    tf = control.tf(control.StateSpace(A / ws, B / ws, C, D)).minreal(1e-7)
+    num = _unscale(_trim(np.atleast_1d(np.asarray(tf.num[0][0], dtype=float))), ws)
+    den = _unscale(_trim(np.atleast_1d(np.asarray(tf.den[0][0], dtype=float))), ws)
     if num.size == 0:
         raise SynthesisError(f"{name} is identically zero")
     return num, den, ss
+
+
+def _unscale(c: np.ndarray, ws: float) -> np.ndarray:
+    """Coefficients (highest power first) of p(s / ws) given those of p(z)."""
+    p = c.size - 1
+    return c * ws ** -np.arange(p, -1, -1.0) if c.size else c
+
+
+def _dc_gain(ss: control.StateSpace) -> float:
+    """DC gain D - C A^-1 B of a SISO state space (inf when A is singular)."""
+    A, B, C, D = (np.asarray(M, dtype=float) for M in (ss.A, ss.B, ss.C, ss.D))
+    if A.size == 0:
+        return float(D[0, 0])
+    try:
+        return float((D - C @ np.linalg.solve(A, B))[0, 0])
+    except np.linalg.LinAlgError:
+        return math.inf
 
 
 def _trim(c: np.ndarray, rtol: float = 1e-10) -> np.ndarray:
@@ -319,7 +341,9 @@ def dob(Pn: Any, Q: Any, lead: Any = None, *, omega_c: float | None = None) -> D
         When Q's order exceeds ``n + 3`` or ``omega_c >= 2 * cutoff(Pn)`` (paper section 3.2).
     """
     pn_num, pn_den, pn_ss = _siso_tf(Pn, "Pn")
-    q_num, q_den, _ = _siso_tf(Q, "Q")
+    q_num, q_den, q_ss = _siso_tf(Q, "Q")
+    # DC gain from the state space: the tf conversion of a filter with an m-fold pole loses ~eps^(1/m)
+    q0 = _dc_gain(q_ss)
     m_q = len(q_den) - 1
     # geometric mean of the pole magnitudes of Q (exactly 1/tau for the binomial filter)
     w_geo = abs(q_den[-1] / q_den[0]) ** (1.0 / m_q) if m_q else math.inf
@@ -335,7 +359,8 @@ def dob(Pn: Any, Q: Any, lead: Any = None, *, omega_c: float | None = None) -> D
             f"the relative degree of Q{' * lead' if lead is not None else ''} ({q_rel}) must be at least "
             f"that of Pn ({n_rel}) so that Q Pn^-1 is proper; use binomial_q(order, {n_rel}, omega_c)"
         )
-    q0 = np.polyval(q_num, 0.0) / np.polyval(q_den, 0.0)
+    if lead is not None:
+        q0 *= np.polyval(w_num, 0.0) / np.polyval(w_den, 0.0)
     if not abs(q0 - 1.0) <= 1e-8:
         raise SynthesisError(f"Q(0) must be 1 (unit DC gain: the DOB cancels constant disturbances), got {q0:.6g}")
     zeros = np.roots(pn_num) if len(pn_num) > 1 else np.zeros(0)

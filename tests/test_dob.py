@@ -203,3 +203,19 @@ def test_errors():
         binomial_q(2, 1, -1.0)
     with pytest.raises(SynthesisError, match="gain_ratio must satisfy"):
         fast_polynomial_check(binomial_q(2, 1, 1.0), (2.0, 1.0))
+
+
+def test_dob_accepts_the_highest_order_the_rule_of_thumb_allows():
+    """m = n + 3 is allowed by the paper's rule; a 6-fold pole must not spoil the Q(0) = 1 check."""
+    import control as _ct
+
+    from synthesis.dob import binomial_q as _bq
+    from synthesis.dob import dob as _dob
+
+    pn = _ct.tf([50.0], [0.0125, 1.0, 0.0, 0.0])
+    for omega_c in (3.0, 30.0, 300.0, 3000.0):
+        obs = _dob(pn, _bq(6, 3, omega_c))
+        assert obs is not None
+    # a filter whose DC gain is really not 1 is still refused
+    with pytest.raises(SynthesisError, match="Q\\(0\\) must be 1"):
+        _dob(pn, _ct.tf([0.9], [1 / 27.0, 1 / 3.0, 1.0, 1.0]))
