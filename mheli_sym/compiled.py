@@ -221,6 +221,8 @@ def compile_functions(
     if not name.replace("_", "").isalnum():
         raise CodegenError(f"library name must be letters, digits and '_', got {name!r}")
     compiler = find_compiler(cc)
+    spec = cc if isinstance(cc, str) and cc.strip() else os.environ.get("CC", "") if cc is None else ""
+    wrapper_args = shlex.split(spec)[1:] if spec.strip() else []  # e.g. CC="ccache gcc"
     if compiler is None:
         asked = "disabled (cc=False)" if cc is False else repr(cc or os.environ.get("CC") or "cc/gcc/clang")
         warnings.warn(
@@ -237,7 +239,7 @@ def compile_functions(
     source = generate_source(functions, name) + extra_source
     t_gen = time.perf_counter() - t0
     h = hashlib.sha256()
-    for part in (source, compiler, " ".join(flags + _BASE_FLAGS), ca.__version__):
+    for part in (source, compiler, " ".join((*wrapper_args, *flags, *_BASE_FLAGS)), ca.__version__):
         h.update(part.encode())
         h.update(b"\0")
     key = h.hexdigest()[:32]
@@ -253,7 +255,7 @@ def compile_functions(
         tmp_lib = folder / f".{name}_{key}.{tag}.so"
         try:
             tmp_src.write_text(source)
-            cmd = [compiler, *flags, *_BASE_FLAGS, str(tmp_src), "-o", str(tmp_lib), "-lm"]
+            cmd = [compiler, *wrapper_args, *flags, *_BASE_FLAGS, str(tmp_src), "-o", str(tmp_lib), "-lm"]
             proc = subprocess.run(cmd, capture_output=True, text=True)
             if proc.returncode != 0:
                 tail = "\n".join((proc.stderr or proc.stdout).strip().splitlines()[-8:])
