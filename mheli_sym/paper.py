@@ -53,6 +53,9 @@ class PaperSettings:
     batch, threads : sweep batch size and threads of the compiled batch call.
     certify : build the bounded-real LMI certificates of eqs. (18) and (20) (slow: minutes on two cores;
         off in the quick run, where the norms are computed without certificates).
+    literal_guidance : also fly the nominal circle with the paper's eq. (16) as printed (no
+        acceleration feed-forward, ``feedforward=0``) to show what the feed-forward changes (off in the
+        quick run).
     """
 
     k_d: tuple[float, ...] = (0.5, 1.0, 2.0, 3.0, 4.0, 6.0, 8.0, 10.0, 15.0, 20.0, 30.0, 40.0, 60.0, 80.0, 120.0,
@@ -70,11 +73,13 @@ class PaperSettings:
     batch: int = 16
     threads: int = 2
     certify: bool = True
+    literal_guidance: bool = True
 
     @classmethod
     def quick(cls) -> PaperSettings:
         """A coarse sweep (4 x 4) for a run under a minute."""
-        return cls(k_d=(1.0, 4.0, 10.0, 40.0), omega_d=(0.5, 2.0, 6.0, 20.0), batch=16, certify=False)
+        return cls(k_d=(1.0, 4.0, 10.0, 40.0), omega_d=(0.5, 2.0, 6.0, 20.0), batch=16, certify=False,
+                   literal_guidance=False)
 
     def to_dict(self) -> dict[str, Any]:
         d = dict(self.__dict__)
@@ -420,6 +425,15 @@ def run_paper(
     scen = {"nominal": None, "pulse": pulse(st.channels, st.pulse_magnitude),
             "sine": sine(st.sine[0], st.sine[1], st.channels)}
     flights = {n: {s: compiled[n].fly(sc, label=f"{n} / {s}") for s, sc in scen.items()} for n in compiled}
+    literal: dict[str, Any] = {}
+    if st.literal_guidance and dict(st.guidance).get("feedforward", 0.0) != 0.0:
+        prog.step("nominal flights with the guidance law as printed (no feed-forward)")
+        g0 = default_gains(model, op, **{**dict(st.guidance), "feedforward": 0.0})
+        for n in ctrl:
+            f0 = CompiledLoop(model, ctrl[n], traj, op=op, dt=st.dt, control_dt=st.control_dt, gains=g0,
+                              simulator=sim, error_bound=st.error_bound).fly(label=f"{n} / literal eq. (16)")
+            literal[n] = {"rms_error": f0.metrics.rms_error, "max_error": f0.metrics.max_error,
+                          "bounded": f0.metrics.bounded}
     secs["flights"] = time.perf_counter() - t0
 
     # ---------------------------------------------------------------- sweeps
@@ -474,6 +488,7 @@ def run_paper(
         metrics[n] = m
     metrics["certificates"] = {n: c.to_dict() for n, c in certs.items()}
     metrics["guidance"] = gains.to_dict()
+    metrics["literal_guidance"] = literal
     metrics["notes"] = notes
     rows = claims(metrics)
     metrics["claims"] = list(rows)

@@ -294,6 +294,12 @@ def paper_report(metrics: dict, claims: Sequence[dict]) -> Report:
             rows.append((f"{s}: RMS / max deviation from the nominal flight [m]",
                          f"{_f(a['rms_deviation'], '.3g')} / {_f(a['max_deviation'], '.3g')}",
                          f"{_f(b['rms_deviation'], '.3g')} / {_f(b['max_deviation'], '.3g')}"))
+    lit = metrics.get("literal_guidance") or {}
+    if lit.get("hinf") and lit.get("dob"):
+        a, b = lit["hinf"], lit["dob"]
+        rows.append(("nominal, eq. (16) as printed (no feed-forward): RMS / max [m]",
+                     f"{_f(a['rms_error'], '.3g')} / {_f(a['max_error'], '.3g')}",
+                     f"{_f(b['rms_error'], '.3g')} / {_f(b['max_error'], '.3g')}"))
     rep.table(("quantity", "H-infinity", "LQG + DOB"), rows, "Both designs on the same airframe and loop")
     wd = list(h["stable_region"].keys())
     rep.table(("omega_d", *wd), [("H-infinity: largest bounded k_d", *[h["stable_region"][w] for w in wd]),
