@@ -100,7 +100,9 @@ def dob_loops(omega: np.ndarray, curves: Mapping[str, np.ndarray], path: str | P
     for label, h in curves.items():
         h = np.asarray(h, dtype=complex)
         a1.semilogx(omega, _db(np.abs(h)), lw=1.3, label=label)
-        a2.semilogx(omega, np.degrees(np.unwrap(np.angle(h))), lw=1.3, label=label)
+        ph = np.degrees(np.unwrap(np.angle(h)))
+        ph -= 360.0 * np.ceil(ph[0] / 360.0)       # same branch for every curve: start in (-360, 0]
+        a2.semilogx(omega, ph, lw=1.3, label=label)
     a1.set_ylabel("magnitude [dB]")
     a2.set_ylabel("phase [deg]")
     a2.set_xlabel("frequency [rad/s]")
