@@ -165,24 +165,36 @@ class Certificate:
         """The LMI matrix re-assembled in numpy from the stored data."""
         return lmi_matrix(self.kind, self.A, self.B, self.C, self.D, self.X, self.gamma)
 
-    def _margins(self) -> tuple[float, float, float, float, float]:
-        M = self.lmi()
+    def _margins(self) -> tuple[float, float, float, float, float, float]:
+        """Raw and scaled margins of the LMI and of X, and the error bounds of the scaled ones.
+
+        The LMI is assembled in ``numpy.longdouble`` (80-bit on x86-64), scaled by the Jacobi
+        congruence, rounded to double and passed to ``eigvalsh``; the error bound adds the assembly
+        bound (:func:`synthesis.lmi.lmi_error_bound` with the long-double epsilon), the rounding to
+        double and the backward error of the symmetric eigensolver.
+        """
+        eps_ld = float(np.finfo(np.longdouble).eps)
+        M_ld = lmi_matrix(self.kind, self.A, self.B, self.C, self.D, self.X, self.gamma, dtype=np.longdouble)
+        M = M_ld.astype(float)
         raw_lmi = float(np.linalg.eigvalsh(-M)[0])
         d = _jacobi(M)
-        Ms = M * d[:, None] * d[None, :]
-        Es = lmi_error_bound(self.kind, self.A, self.B, self.C, self.D, self.X, self.gamma)
+        Ms = (M_ld * d[:, None] * d[None, :]).astype(float)
+        Es = lmi_error_bound(self.kind, self.A, self.B, self.C, self.D, self.X, self.gamma, eps=eps_ld)
         Es = Es * d[:, None] * d[None, :]
         dim = M.shape[0]
-        err = float(np.linalg.norm(Es, 2) + 4 * dim * _EPS * np.linalg.norm(Ms, 2))
+        err = float(np.linalg.norm(Es, 2) + _EPS * np.linalg.norm(Ms, "fro")
+                    + 4 * dim * _EPS * np.linalg.norm(Ms, 2))
         scaled_lmi = float(np.linalg.eigvalsh(-Ms)[0])
         n = self.X.shape[0]
         if n == 0:
-            return raw_lmi, math.inf, scaled_lmi, math.inf, err
+            return raw_lmi, math.inf, scaled_lmi, math.inf, err, 0.0
         Xs = 0.5 * (self.X + self.X.T)
         raw_x = float(np.linalg.eigvalsh(Xs)[0])
         dx = _jacobi(Xs)
-        scaled_x = float(np.linalg.eigvalsh(Xs * dx[:, None] * dx[None, :])[0])
-        return raw_lmi, raw_x, scaled_lmi, scaled_x, err
+        Xss = Xs * dx[:, None] * dx[None, :]
+        scaled_x = float(np.linalg.eigvalsh(Xss)[0])
+        err_x = float(4 * (n + 1) * _EPS * np.linalg.norm(Xss, 2))
+        return raw_lmi, raw_x, scaled_lmi, scaled_x, err, err_x
 
     def verify(self, tol: float = 1e-10) -> VerificationResult:
         """Re-verify the certificate in numpy from its own data (independent of the solver).
@@ -211,14 +223,15 @@ class Certificate:
         X = np.asarray(self.X, dtype=float)
         if X.size and not np.allclose(X, X.T, rtol=0, atol=1e-12 * max(1.0, float(np.abs(X).max()))):
             reasons.append("X is not symmetric")
-        raw_lmi, raw_x, s_lmi, s_x, err = self._margins()
+        raw_lmi, raw_x, s_lmi, s_x, err, err_x = self._margins()
         if not s_lmi > err + tol:
             reasons.append(
                 f"the LMI is not negative definite with margin: lambda_min(-M) = {raw_lmi:.3e} "
                 f"(scaled {s_lmi:.3e} <= error bound {err:.3e} + tol {tol:.1e})"
             )
-        if not s_x > tol:
-            reasons.append(f"X is not positive definite: lambda_min(X) = {raw_x:.3e} (scaled {s_x:.3e})")
+        if not s_x > err_x + tol:
+            reasons.append(f"X is not positive definite: lambda_min(X) = {raw_x:.3e} (scaled {s_x:.3e} "
+                           f"<= error bound {err_x:.1e} + tol {tol:.1e})")
         for name, claimed, now in (("margin_lmi", self.margin_lmi, raw_lmi), ("margin_x", self.margin_x, raw_x)):
             if math.isnan(claimed):
                 continue

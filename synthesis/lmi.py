@@ -238,7 +238,7 @@ def _check_shapes(A, B, C, D, X):
         raise SynthesisError(f"X has shape {X.shape} but should be ({n}, {n})")
 
 
-def brl_matrix(A, B, C, D, X, gamma: float, *, discrete: bool = False) -> np.ndarray:
+def brl_matrix(A, B, C, D, X, gamma: float, *, discrete: bool = False, dtype: Any = float) -> np.ndarray:
     """Bounded-real-lemma matrix (``< 0`` certifies ``||G||_inf < gamma``), shape (n+m+p, n+m+p).
 
     Parameters
@@ -251,47 +251,51 @@ def brl_matrix(A, B, C, D, X, gamma: float, *, discrete: bool = False) -> np.nda
         Bound.
     discrete : bool
         Discrete-time version.
+    dtype : numpy dtype
+        Arithmetic of the assembly (``numpy.longdouble`` for the certificate re-verification).
     """
-    A, B, C, D, X = (np.asarray(v, dtype=float) for v in (A, B, C, D, X))
+    A, B, C, D, X = (np.asarray(v, dtype=dtype) for v in (A, B, C, D, X))
+    gamma = np.asarray(gamma, dtype=dtype)
     _check_shapes(A, B, C, D, X)
     X = 0.5 * (X + X.T)
     m, p = B.shape[1], C.shape[0]
     if discrete:
         M11 = A.T @ X @ A - X
         M12 = A.T @ X @ B
-        M22 = B.T @ X @ B - gamma * np.eye(m)
+        M22 = B.T @ X @ B - gamma * np.eye(m, dtype=dtype)
     else:
         M11 = A.T @ X + X @ A
         M12 = X @ B
-        M22 = -gamma * np.eye(m)
-    M = np.block([[M11, M12, C.T], [M12.T, M22, D.T], [C, D, -gamma * np.eye(p)]])
+        M22 = -gamma * np.eye(m, dtype=dtype)
+    M = np.block([[M11, M12, C.T], [M12.T, M22, D.T], [C, D, -gamma * np.eye(p, dtype=dtype)]])
     return 0.5 * (M + M.T)
 
 
-def kyp_matrix(A, B, C, D, X, gamma: float, *, discrete: bool = False) -> np.ndarray:
+def kyp_matrix(A, B, C, D, X, gamma: float, *, discrete: bool = False, dtype: Any = float) -> np.ndarray:
     """KYP-form bounded-real matrix (``< 0`` certifies ``||G||_inf < gamma``), shape (n+m, n+m)."""
-    A, B, C, D, X = (np.asarray(v, dtype=float) for v in (A, B, C, D, X))
+    A, B, C, D, X = (np.asarray(v, dtype=dtype) for v in (A, B, C, D, X))
+    gamma = np.asarray(gamma, dtype=dtype)
     _check_shapes(A, B, C, D, X)
     X = 0.5 * (X + X.T)
     m = B.shape[1]
     if discrete:
         M11 = A.T @ X @ A - X + C.T @ C
         M12 = A.T @ X @ B + C.T @ D
-        M22 = B.T @ X @ B + D.T @ D - gamma**2 * np.eye(m)
+        M22 = B.T @ X @ B + D.T @ D - gamma**2 * np.eye(m, dtype=dtype)
     else:
         M11 = A.T @ X + X @ A + C.T @ C
         M12 = X @ B + C.T @ D
-        M22 = D.T @ D - gamma**2 * np.eye(m)
+        M22 = D.T @ D - gamma**2 * np.eye(m, dtype=dtype)
     M = np.block([[M11, M12], [M12.T, M22]])
     return 0.5 * (M + M.T)
 
 
-def lmi_matrix(kind: str, A, B, C, D, X, gamma: float) -> np.ndarray:
-    """Assemble the LMI matrix of a certificate ``kind`` (one of :data:`LMI_KINDS`)."""
+def lmi_matrix(kind: str, A, B, C, D, X, gamma: float, *, dtype: Any = float) -> np.ndarray:
+    """Assemble the LMI matrix of a certificate ``kind`` (one of :data:`LMI_KINDS`) in ``dtype``."""
     if kind not in LMI_KINDS:
         raise SynthesisError(f"unknown LMI kind {kind!r}; valid kinds: {', '.join(LMI_KINDS)}")
     f = brl_matrix if kind.startswith("bounded_real") else kyp_matrix
-    return f(A, B, C, D, X, gamma, discrete=kind.endswith("_discrete"))
+    return f(A, B, C, D, X, gamma, discrete=kind.endswith("_discrete"), dtype=dtype)
 
 
 def _jacobi(M: np.ndarray) -> np.ndarray:
@@ -300,7 +304,7 @@ def _jacobi(M: np.ndarray) -> np.ndarray:
     return 1.0 / d
 
 
-def lmi_error_bound(kind: str, A, B, C, D, X, gamma: float) -> np.ndarray:
+def lmi_error_bound(kind: str, A, B, C, D, X, gamma: float, *, eps: float | None = None) -> np.ndarray:
     """Elementwise bound on the rounding error of the assembled LMI matrix (same shape).
 
     Products of k terms are bounded by ``(k + 2) eps |A|'|X|`` style terms (Higham, *Accuracy and
@@ -308,7 +312,7 @@ def lmi_error_bound(kind: str, A, B, C, D, X, gamma: float) -> np.ndarray:
     """
     aA, aB, aC, aD, aX = (np.abs(np.asarray(v, dtype=float)) for v in (A, B, C, D, X))
     n, m, p = aA.shape[0], aB.shape[1], aC.shape[0]
-    k = 4.0 * (n + m + p + 2) * np.finfo(float).eps
+    k = 4.0 * (n + m + p + 2) * (np.finfo(float).eps if eps is None else float(eps))
     discrete = kind.endswith("_discrete")
     if discrete:
         E11 = aA.T @ aX @ aA + aX
