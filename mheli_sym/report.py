@@ -328,6 +328,11 @@ def paper_report(metrics: dict, claims: Sequence[dict]) -> Report:
     rep.heading("Figures", 2)
     for path, caption in FIGURES:
         rep.figure(path, caption)
+    secs = metrics.get("seconds") or {}
+    if secs:
+        rep.heading("Run time", 2)
+        rep.table(("step", "seconds"), [(k, f"{v:.1f}") for k, v in secs.items()],
+                  "Wall time of each step (compiled code cached on disk by content hash)")
     rep.heading("Settings", 2)
     rep.preformatted(json.dumps(st, indent=1, default=str))
     return rep
