@@ -406,9 +406,9 @@ def brl_riccati_candidates(kind: str, A, B, C, D, gamma: float, t: np.ndarray, n
 
     (discrete time: the corresponding DARE with ``R = gamma^2 I - D'D - B'XB``). Its stabilising
     solution makes the KYP matrix negative definite (``v' M v <= -eps |x|^2`` and ``-R`` on the input
-    block) whenever ``||[C; sqrt(eps) I] (sI - A)^-1 B + [D; 0]||_inf < gamma``. ``eps`` runs from
-    ``||C'C|| (1 - (norm/gamma)^2)`` down by factors of sqrt(10); each stabilising solution is yielded
-    (the caller verifies). Solved in the state scaling ``t`` (see :func:`balancing_scaling`) and mapped
+    block) whenever ``||[C; sqrt(eps) I] (sI - A)^-1 B + [D; 0]||_inf < gamma``, which holds for
+    ``eps < eps_max = (gamma^2 - ||G||^2) / ||(sI - A)^-1 B||_inf^2``. ``eps`` runs from ``eps_max / 2``
+    down to ``1e-6 eps_max``; each stabilising solution is yielded (the caller verifies). Solved in the state scaling ``t`` (see :func:`balancing_scaling`) and mapped
     back; the bounded-real form uses ``X / gamma``.
 
     Yields
@@ -423,10 +423,27 @@ def brl_riccati_candidates(kind: str, A, B, C, D, gamma: float, t: np.ndarray, n
     Rg = gamma**2 * np.eye(m) - D.T @ D
     S = Cb.T @ D
     CtC = Cb.T @ Cb
-    gap = max(1.0 - (norm / gamma) ** 2, 1e-16)
-    base = max(float(np.linalg.norm(CtC, 2)), float(np.linalg.norm(Bb, 2)) ** 2, 1e-300)
-    for k in range(0, 17):
-        eps = base * gap * 10.0 ** (-k / 2)
+    # sufficient bound: ||[C; sqrt(eps) I] F + [D; 0]||^2 <= ||G||^2 + eps ||F||^2 with
+    # F = (sI - A)^-1 B, so eps < (gamma^2 - ||G||^2) / ||F||_inf^2 keeps the augmented norm below gamma
+    eps_max = None
+    try:
+        import control
+
+        from .norms import hinfnorm
+
+        F = control.ss(Ab, Bb, np.eye(n), np.zeros((n, m)), 0.1 if discrete else 0)
+        f_norm = hinfnorm(F).value
+        if f_norm > 0:
+            eps_max = (gamma**2 - norm**2) / f_norm**2
+    except SynthesisError:
+        eps_max = None
+    if eps_max is not None and eps_max > 0:
+        schedule = [eps_max * f for f in (0.5, 0.2, 0.05, 1e-2, 1e-3, 1e-4, 1e-6)]
+    else:
+        gap = max(1.0 - (norm / gamma) ** 2, 1e-16)
+        base = max(float(np.linalg.norm(CtC, 2)), float(np.linalg.norm(Bb, 2)) ** 2, 1e-300)
+        schedule = [base * gap * 10.0 ** (-k / 2) for k in range(17)]
+    for eps in schedule:
         Q = CtC + eps * np.eye(n)
         try:
             with np.errstate(all="ignore"):
