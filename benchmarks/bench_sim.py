@@ -66,12 +66,19 @@ print(json.dumps({{"compiled_sim": sim.library.info.compiled, "compiled_loop": l
 """
 
 
-def median_time(fn, repeats: int) -> tuple[float, object]:
-    times, out = [], None
+CPU: dict[str, float] = {}
+"""Median process CPU time per method [s] (less sensitive than wall time to other jobs on the machine)."""
+
+
+def median_time(fn, repeats: int, label: str | None = None) -> tuple[float, object]:
+    times, cpu, out = [], [], None
     for _ in range(repeats):
-        t0 = time.perf_counter()
+        c0, t0 = time.process_time(), time.perf_counter()
         out = fn()
         times.append(time.perf_counter() - t0)
+        cpu.append(time.process_time() - c0)
+    if label:
+        CPU[label] = float(np.median(cpu))
     return float(np.median(times)), out
 
 
@@ -134,21 +141,22 @@ def main(argv=None) -> int:
     compile_loop = loop.library.info.compile_seconds
 
     rows["compiled simulator"], res = median_time(
-        lambda: loop.simulate(DURATION, x0=x0, disturbance=scenario), args.repeats)
+        lambda: loop.simulate(DURATION, x0=x0, disturbance=scenario), args.repeats, "compiled simulator")
     assert np.array_equal(res.x, first.x)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
         isim = compile_simulator(model, dt=DT, cc=False)
         iloop = isim.closed_loop(lqr, op=op)
     rows["CasADi interpreted mapaccum"], ires = median_time(
-        lambda: iloop.simulate(DURATION, x0=x0, disturbance=scenario), args.slow_repeats)
+        lambda: iloop.simulate(DURATION, x0=x0, disturbance=scenario), args.slow_repeats,
+        "CasADi interpreted mapaccum")
     dist = scenario.value(np.arange(steps) * DT)
     rows["numpy RK4 loop"], X_np = median_time(
         lambda: numpy_rk4_loop(model.airframe, x0, np.array(op.U), lqr.D, np.array(op.x), dist, steps),
-        args.slow_repeats)
+        args.slow_repeats, "numpy RK4 loop")
     rows["solve_ivp RK45 rtol 1e-6"], ivp = median_time(
         lambda: solve_ivp_run(model.airframe, x0, np.array(op.U), lqr.D, np.array(op.x), scenario),
-        args.slow_repeats)
+        args.slow_repeats, "solve_ivp RK45 rtol 1e-6")
 
     scale = np.maximum(1.0, np.abs(X_np))
     err_np = float(np.max(np.abs(res.x - X_np) / scale))
@@ -193,10 +201,11 @@ def main(argv=None) -> int:
     base = rows["compiled simulator"]
     print(f"\nbench_sim: {steps} RK4 steps ({DURATION:g} s at {1 / DT:g} Hz), paper_quad, LQR hover loop, "
           f"dp = 2 sin(pi t + 1); load average {os.getloadavg()[0]:.2f}")
-    print(f"{'method':<32}{'median [ms]':>14}{'x compiled':>14}")
+    print(f"{'method':<32}{'median [ms]':>14}{'x compiled':>14}{'CPU [ms]':>12}{'x compiled':>14}")
     for name in ("numpy RK4 loop", "solve_ivp RK45 rtol 1e-6", "CasADi interpreted mapaccum",
                  "compiled simulator"):
-        print(f"{name:<32}{rows[name] * 1e3:>14.2f}{rows[name] / base:>14.1f}")
+        print(f"{name:<32}{rows[name] * 1e3:>14.2f}{rows[name] / base:>14.1f}{CPU[name] * 1e3:>12.2f}"
+              f"{CPU[name] / CPU['compiled simulator']:>14.1f}")
     print(f"\naccuracy vs numpy RK4 (same step): {err_np:.2e} (max rel.), interpreter {err_interp:.2e}, "
           f"solve_ivp final state {err_ivp:.2e}")
     print(f"code generation (emit_c, {gen.source_bytes} bytes C): {t_codegen * 1e3:.1f} ms")
@@ -222,7 +231,7 @@ def main(argv=None) -> int:
     print("\ntargets: " + "; ".join(f"{n}: {'yes' if ok else 'NO'}" for n, ok in checks))
     if args.json:
         Path(args.json).write_text(json.dumps({
-            "medians_s": rows, "err_numpy": err_np, "err_interp": err_interp, "err_ivp": err_ivp,
+            "medians_s": rows, "cpu_medians_s": CPU, "err_numpy": err_np, "err_interp": err_interp, "err_ivp": err_ivp,
             "codegen_s": t_codegen, "compile_sim_s": compile_sim, "compile_loop_s": compile_loop,
             "first_result_s": t_first, "batch_1thread_s": t_b[1], "batch_2threads_s": t_b[2],
             "call_overhead_s": t_call, "second_run": second, "batch_compile_s": batch_compile,
