@@ -26,6 +26,7 @@ once): a 30 s run at 1 kHz is 30 calls of the 1000-period chunk through ``Functi
 
 from __future__ import annotations
 
+import os
 import time
 from collections.abc import Sequence
 from typing import Any
@@ -563,6 +564,8 @@ class ClosedLoop:
         """Library of the chunk functions mapped over ``bl`` runs, parallel with OpenMP."""
         if bl not in self._maps:
             s = self.sim
+            # idle OpenMP workers sleep instead of spinning (read by libgomp when the library loads)
+            os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
             with quiet_stderr():  # CasADi's VM lacks OpenMP and says so; the generated C has it
                 maps = [f.map(f"bcl_{f.name()[3:]}", "openmp", bl, [], []) for f in self._chunk_functions]
             name = f"{s.prefix}_clb"
