@@ -102,38 +102,50 @@ def lmi_balancing(R: np.ndarray, S: np.ndarray) -> np.ndarray:
     """
     R = 0.5 * (R + R.T)
     S = 0.5 * (S + S.T)
+    # eigenvalues clipped to 1e-6 of the largest: cond(T) stays below ~1e6 (a near-singular R or S
+    # at the gamma optimum would otherwise give a badly scaled transformed plant)
     lam, V = np.linalg.eigh(R)
-    lam = np.maximum(lam, 1e-12 * max(lam.max(), 1e-300))
+    lam = np.maximum(lam, 1e-6 * max(lam.max(), 1e-300))
     L = V * np.sqrt(lam)
     M = L.T @ S @ L
     mu, U = np.linalg.eigh(0.5 * (M + M.T))
-    mu = np.maximum(mu, 1e-12 * max(mu.max(), 1e-300))
+    mu = np.maximum(mu, 1e-6 * max(mu.max(), 1e-300))
     return L @ U @ np.diag(mu**-0.25)
 
 
 # --------------------------------------------------------------------------- PBH tests
-def pbh_defects(P: GeneralizedPlant, tol: float = 1e-9) -> list[str]:
-    """Names of the violated necessary conditions: (A, B2) stabilisable, (C2, A) detectable (PBH).
+def pbh_defects(P: GeneralizedPlant, tol: float = 1e-10) -> list[str]:
+    """Violated necessary conditions: (A, B2) stabilisable, (C2, A) detectable (PBH rank tests).
+
+    The test runs on the balanced plant (:func:`scale_plant`); a mode ``lambda`` with
+    ``Re(lambda) >= 0`` fails when the n-th singular value of ``[A - lambda I, B2]`` (resp.
+    ``[A - lambda I; C2]``) is below ``tol * ||[A B2]||`` (resp. ``tol * ||[A; C2]||``).
 
     Returns
     -------
     list of str
-        Human-readable findings, empty when both hold.
+        Human-readable findings (one per distinct mode), empty when both conditions hold.
     """
-    out = []
-    eig = np.linalg.eigvals(P.A)
-    scale = max(1.0, np.linalg.norm(P.A, 2))
+    Pb, _ = scale_plant(P, balance=True)
+    n = Pb.nx
+    out: list[str] = []
+    eig = np.linalg.eigvals(Pb.A)
+    sa = np.linalg.norm(Pb.A, 2)
+    sb = max(np.linalg.norm(np.hstack([Pb.A, Pb.B2]), 2), 1e-300)
+    sc = max(np.linalg.norm(np.vstack([Pb.A, Pb.C2]), 2), 1e-300)
+    seen: list[complex] = []
     for lam in eig:
-        if lam.real < -tol * scale:
+        if lam.real < -1e-12 * max(sa, 1.0) or any(abs(lam - m) <= 1e-8 * max(sa, 1.0) for m in seen):
             continue
-        M = np.hstack([P.A - lam * np.eye(P.nx), P.B2])
-        sv = np.linalg.svd(M, compute_uv=False)
-        if sv[P.nx - 1] < 1e-7 * scale:
-            out.append(f"(A, B2) is not stabilisable: the mode at s = {lam:.4g} is uncontrollable (PBH)")
-        M = np.vstack([P.A - lam * np.eye(P.nx), P.C2])
-        sv = np.linalg.svd(M, compute_uv=False)
-        if sv[P.nx - 1] < 1e-7 * scale:
-            out.append(f"(C2, A) is not detectable: the mode at s = {lam:.4g} is unobservable (PBH)")
+        seen.append(lam)
+        sv = np.linalg.svd(np.hstack([Pb.A - lam * np.eye(n), Pb.B2]), compute_uv=False)[n - 1]
+        if sv < tol * sb:
+            out.append(f"(A, B2) is not stabilisable: the mode at s = {lam:.4g} is uncontrollable "
+                       f"(PBH: sigma_n([A - sI, B2]) = {sv:.2g} relative {sv / sb:.1e})")
+        sv = np.linalg.svd(np.vstack([Pb.A - lam * np.eye(n), Pb.C2]), compute_uv=False)[n - 1]
+        if sv < tol * sc:
+            out.append(f"(C2, A) is not detectable: the mode at s = {lam:.4g} is unobservable "
+                       f"(PBH: sigma_n([A - sI; C2]) = {sv:.2g} relative {sv / sc:.1e})")
     return out
 
 
@@ -274,21 +286,28 @@ def condition_rs(P: GeneralizedPlant, pr: Projections, gamma: float, bound: floa
     if status not in _SOLUTION_OK or nu.value is None:
         return status
     nu_min = max(float(nu.value), 1e-12)
-    if time_limit is not None:
-        time_limit -= time.perf_counter() - t0
-    R = cp.Variable((n, n), symmetric=True)
-    S = cp.Variable((n, n), symmetric=True)
-    t = cp.Variable()
-    cap = growth * nu_min
-    cons = ga_constraints(P, pr, R, S, gamma, margin=t)
-    cons += [R << cap * np.eye(n), S << cap * np.eye(n), t <= cap]
-    status = solve(cp.Problem(cp.Maximize(t), cons), "condition", solver, log, time_limit, verbose)
-    if status not in _SOLUTION_OK or t.value is None:
-        return status
-    if float(t.value) <= 0:
-        return f"{status} (no margin: t = {float(t.value):.3g})"
-    return RSSolution(R=np.asarray(R.value), S=np.asarray(S.value), gamma=gamma, status=status,
-                      t=float(t.value))
+    last = "no attempt"
+    for factor in (growth, 10 * growth, 100 * growth):
+        # an inaccurate size answer can make growth * nu too tight: widen before giving up
+        if time_limit is not None and time.perf_counter() - t0 > time_limit:
+            break
+        R = cp.Variable((n, n), symmetric=True)
+        S = cp.Variable((n, n), symmetric=True)
+        t = cp.Variable()
+        cap = factor * nu_min
+        cons = ga_constraints(P, pr, R, S, gamma, margin=t)
+        cons += [R << cap * np.eye(n), S << cap * np.eye(n), t <= cap]
+        remaining = None if time_limit is None else time_limit - (time.perf_counter() - t0)
+        status = solve(cp.Problem(cp.Maximize(t), cons), "condition", solver, log, remaining, verbose)
+        if status not in _SOLUTION_OK or t.value is None:
+            last = status
+            continue
+        if float(t.value) <= 0:
+            last = f"{status} (no margin: t = {float(t.value):.3g})"
+            continue
+        return RSSolution(R=np.asarray(R.value), S=np.asarray(S.value), gamma=gamma, status=status,
+                          t=float(t.value))
+    return last
 
 
 # --------------------------------------------------------------------------- reconstruction

@@ -26,9 +26,15 @@ Procedure of :func:`hinfsyn_lmi` (the retry strategy is part of the contract):
 
 When a step fails (Clarabel status ``solver_error``/``infeasible_inaccurate``, an ``optimal_inaccurate``
 answer that does not verify, or verification failure), the next attempt of this list is tried:
-larger back-off (x2.5, x4.5), then the unbalanced plant, a larger and a smaller bound on R, S, and
-finally SCS (its answer is used only if it verifies, like every other). When all fail,
-:class:`SolverError` carries the statuses of every attempt.
+larger back-off (x2.5, x4.5, keeping ``2 backoff <= gamma_tol``); then the plans
+(1) balanced, ``bound``; (2) balanced, ``bound <= 1e4`` (singular problems, where the gamma infimum
+is only approached as R or S grow without bound and Clarabel fails on the unbounded-looking SDP);
+(3) re-solve in coordinates balancing R and S (stiff problems, slow weights); (4) unbalanced;
+(5) ``bound <= 1e2``; (6) SCS with ``bound <= 1e4`` (its answer is used only if it verifies, like
+every other). The time budget stops the sequence. When all fail, :class:`SolverError` carries the
+statuses of every attempt. Clarabel is called with ``accept_unknown=True`` so that
+``AlmostSolved``/``InsufficientProgress`` answers come back as ``optimal_inaccurate``; they are used
+as candidates and only ever accepted through the verification of step 7.
 """
 
 from __future__ import annotations
@@ -160,6 +166,96 @@ def _check_positive(name: str, value: Any, upper: float | None = None) -> float:
     return v
 
 
+def _prepare(P0: GeneralizedPlant, plans: list[dict[str, Any]], index: int, prepared: dict[int, Any],
+             ctx: dict[str, Any]) -> Any:
+    """Scaling and gamma minimisation of one plan: ``(Ps, scaling, projections, RSSolution)`` or a status.
+
+    An inaccurate optimum is refined by a re-solve in coordinates balancing R and S; with
+    ``lmi_balance`` the plan keeps those coordinates for the reconstruction. Plan 1 reuses plan 0's
+    gamma minimisation.
+    """
+    plan = plans[index]
+    log, deadline, verbose = ctx["log"], ctx["deadline"], ctx["verbose"]
+    if plan["lmi_balance"] and 0 in prepared and plans[0]["bound"] == plan["bound"] and \
+            plans[0]["balance"] == plan["balance"] and plans[0]["solver"] == plan["solver"]:
+        base = prepared[0]
+        if isinstance(base, str):
+            return base
+        Ps, sc, pr = base[:3]
+        base_raw = base[4]
+    else:
+        Ps, sc = ga.scale_plant(P0, balance=plan["balance"])
+        pr = ga.projections(Ps)
+        rs = ga.minimise_gamma(Ps, pr, plan["bound"], plan["solver"], log, deadline - time.perf_counter(),
+                               verbose)
+        if isinstance(rs, str):
+            ctx["failures"].append(f"gamma-min {plan}: {rs}")
+            return rs
+        ctx["gamma_mins"].append({"plan": index, "gamma": rs.gamma, "status": rs.status})
+        base_raw = rs
+    gamma_best = base_raw.gamma if base_raw.status == "optimal" else np.inf
+    if plan["lmi_balance"] or base_raw.status != "optimal":
+        Tb = ga.lmi_balancing(base_raw.R, base_raw.S)
+        Pb = ga.transform_states(Ps, Tb)
+        prb = ga.projections(Pb)
+        rsb = ga.minimise_gamma(Pb, prb, plan["bound"], plan["solver"], log, deadline - time.perf_counter(),
+                                verbose)
+        if not isinstance(rsb, str):
+            ctx["gamma_mins"].append({"plan": index, "gamma": rsb.gamma, "status": rsb.status,
+                                      "coordinates": "R-S balanced"})
+            if rsb.status == "optimal":
+                gamma_best = min(gamma_best, rsb.gamma)
+            if plan["lmi_balance"]:
+                Ps, pr = Pb, prb
+                sc = ga.Scaling(T=sc.T @ Tb, Du=sc.Du, Dy=sc.Dy)
+    gamma = gamma_best if np.isfinite(gamma_best) else base_raw.gamma
+    status = "optimal" if np.isfinite(gamma_best) else base_raw.status
+    # an "optimal" answer is primal feasible to the solver's tolerance: the lowest is the optimum
+    return (Ps, sc, pr, ga.RSSolution(R=base_raw.R, S=base_raw.S, gamma=gamma, status=status), base_raw)
+
+
+def _reconstruct(plant: GeneralizedPlant, prep: Any, plan: dict[str, Any], bo: float, gamma_tol: float,
+                 ctx: dict[str, Any]) -> Any:
+    """Steps 4-7 at one back-off: a verified ``(K, cl, gamma, cond, k, margin, poles, g1, g2)`` or why not."""
+    log, deadline, verbose = ctx["log"], ctx["deadline"], ctx["verbose"]
+    Ps, sc, pr, rs = prep[:4]
+    gamma_lmi = max(rs.gamma, 0.0)
+    floor = max(gamma_lmi, 1e-8)
+    g1 = gamma_lmi + bo * floor
+    g2 = gamma_lmi + 2 * bo * floor
+    cond = ga.condition_rs(Ps, pr, g1, plan["bound"], plan["solver"], log, deadline - time.perf_counter(),
+                           verbose)
+    if isinstance(cond, str):
+        return f"condition {plan} backoff {bo:g}: {cond}"
+    k = Ps.nx
+    theta, status, margin = ga.controller_lmi_cv(Ps, cond.R, cond.S, g2, plan["solver"], log,
+                                                 deadline - time.perf_counter(), verbose)
+    if theta is None or margin >= 0:
+        # reduced order (rank(I - RS) < n) or failed: the closed-loop Lyapunov matrix route
+        X = ga.closed_loop_lyapunov(cond.R, cond.S)
+        k = X.shape[0] - Ps.nx
+        theta, status, margin = ga.controller_lmi(Ps, X, g2, plan["solver"], log,
+                                                  deadline - time.perf_counter(), verbose)
+    if theta is None or margin >= 0:
+        return f"controller {plan} backoff {bo:g}: {status}, margin {margin:.3g}"
+    try:
+        K = _controller(theta, k, sc, plant)
+        cl = lft(plant, K)
+    except SynthesisError as exc:
+        return f"reconstruction {plan}: {exc}"
+    poles = cl.poles()
+    if poles.size and not np.all(poles.real < 0):
+        return f"verify {plan} backoff {bo:g}: closed loop unstable (max Re = {poles.real.max():.3g})"
+    try:
+        gamma = float(hinfnorm(cl).value)
+    except SynthesisError as exc:
+        return f"verify {plan}: {exc}"
+    if gamma > gamma_lmi * (1 + gamma_tol) + 1e-12:
+        return (f"verify {plan} backoff {bo:g}: norm {gamma:.6g} > gamma_lmi (1 + {gamma_tol:g}) = "
+                f"{gamma_lmi * (1 + gamma_tol):.6g}")
+    return K, cl, gamma, cond, k, margin, poles, g1, g2
+
+
 # --------------------------------------------------------------------------- synthesis
 def hinfsyn_lmi(
     P: control.StateSpace | GeneralizedPlant,
@@ -255,117 +351,66 @@ def hinfsyn_lmi(
     deadline = t_start + time_limit
     other = "SCS" if solver != "SCS" else "CLARABEL"
     plans = [
-        dict(balance=True, lmi_balance=True, bound=bound, solver=solver),
-        dict(balance=False, lmi_balance=True, bound=bound, solver=solver),
         dict(balance=True, lmi_balance=False, bound=bound, solver=solver),
-        dict(balance=True, lmi_balance=True, bound=bound / 1e4, solver=solver),
-        dict(balance=True, lmi_balance=True, bound=bound, solver=other),
+        dict(balance=True, lmi_balance=True, bound=bound, solver=solver),
+        dict(balance=True, lmi_balance=False, bound=min(bound, 1e4), solver=solver),
+        dict(balance=False, lmi_balance=False, bound=bound, solver=solver),
+        dict(balance=True, lmi_balance=False, bound=min(bound, 1e2), solver=solver),
+        dict(balance=True, lmi_balance=False, bound=min(bound, 1e4), solver=other),
     ]
+    # (plan index, back-off factor): the first two plans share one gamma minimisation and are
+    # interleaved, the cheapest trials first
+    trials = [(0, 1.0), (1, 1.0), (0, 2.5), (1, 2.5), (0, 4.5), (1, 4.5)]
+    trials += [(i, f) for i in range(2, len(plans)) for f in (1.0, 2.5, 4.5)]
     failures: list[str] = []
-    retries = -1
-    all_infeasible = True
-    for plan in plans:
-        remaining = deadline - time.perf_counter()
-        if remaining <= 0:
+    prepared: dict[int, Any] = {}
+    gamma_mins: list[float] = []
+    ctx = dict(log=log, deadline=deadline, verbose=verbose, failures=failures, gamma_mins=gamma_mins)
+    n_trials = 0
+    for index, factor in trials:
+        if deadline - time.perf_counter() <= 0:
             failures.append("time budget exhausted")
             break
-        Ps, sc = ga.scale_plant(P0, balance=plan["balance"])
-        pr = ga.projections(Ps)
-        rs = ga.minimise_gamma(Ps, pr, plan["bound"], plan["solver"], log, remaining, verbose)
-        retries += 1
-        if isinstance(rs, str):
-            failures.append(f"gamma-min {plan}: {rs}")
-            all_infeasible &= rs == "infeasible"
+        bo = backoff * factor
+        if 2 * bo > gamma_tol:
             continue
-        all_infeasible = False
-        if plan["lmi_balance"]:
-            # re-solve in coordinates where R and S are balanced (see _ga_lmi.lmi_balancing)
-            Tb = ga.lmi_balancing(rs.R, rs.S)
-            Pb = ga.transform_states(Ps, Tb)
-            prb = ga.projections(Pb)
-            remaining = deadline - time.perf_counter()
-            rsb = ga.minimise_gamma(Pb, prb, plan["bound"], plan["solver"], log, remaining, verbose)
-            if not isinstance(rsb, str) and (rsb.status == "optimal" or rs.status != "optimal"):
-                Ps, pr, rs = Pb, prb, rsb
-                sc = ga.Scaling(T=sc.T @ Tb, Du=sc.Du, Dy=sc.Dy)
-        gamma_lmi = max(rs.gamma, 0.0)
-        for factor in (1.0, 2.5, 4.5):
-            bo = backoff * factor
-            if 2 * bo > gamma_tol:
-                break
-            remaining = deadline - time.perf_counter()
-            if remaining <= 0:
-                break
-            floor = max(gamma_lmi, 1e-8)
-            g1 = gamma_lmi + bo * floor
-            cond = ga.condition_rs(Ps, pr, g1, plan["bound"], plan["solver"], log, remaining, verbose)
-            if isinstance(cond, str):
-                failures.append(f"condition {plan} backoff {bo:g}: {cond}")
-                retries += 1
-                continue
-            g2 = gamma_lmi + 2 * bo * floor
-            remaining = deadline - time.perf_counter()
-            k = Ps.nx
-            theta, status, margin = ga.controller_lmi_cv(Ps, cond.R, cond.S, g2, plan["solver"], log,
-                                                         remaining, verbose)
-            if theta is None or margin >= 0:
-                # reduced-order (rank(I - RS) < n) or failed: closed-loop Lyapunov matrix route
-                X = ga.closed_loop_lyapunov(cond.R, cond.S)
-                k = X.shape[0] - Ps.nx
-                remaining = deadline - time.perf_counter()
-                theta, status, margin = ga.controller_lmi(Ps, X, g2, plan["solver"], log, remaining,
-                                                          verbose)
-            if theta is None or margin >= 0:
-                failures.append(f"controller {plan} backoff {bo:g}: {status}, margin {margin:.3g}")
-                retries += 1
-                continue
-            try:
-                K = _controller(theta, k, sc, plant)
-                cl = lft(plant, K)
-            except SynthesisError as exc:
-                failures.append(f"reconstruction {plan}: {exc}")
-                retries += 1
-                continue
-            poles = cl.poles()
-            stable = bool(np.all(poles.real < 0)) if poles.size else True
-            if not stable:
-                failures.append(f"verify {plan} backoff {bo:g}: closed loop unstable "
-                                f"(max Re = {poles.real.max():.3g})")
-                retries += 1
-                continue
-            try:
-                gamma = float(hinfnorm(cl).value)
-            except SynthesisError as exc:
-                failures.append(f"verify {plan}: {exc}")
-                retries += 1
-                continue
-            if gamma > gamma_lmi * (1 + gamma_tol) + 1e-12:
-                failures.append(f"verify {plan} backoff {bo:g}: norm {gamma:.6g} > "
-                                f"gamma_lmi (1 + {gamma_tol:g}) = {gamma_lmi * (1 + gamma_tol):.6g}")
-                retries += 1
-                continue
-            T = sc.T
-            Ti = np.linalg.inv(T)
-            cert, cert_note = _certificate(cl, gamma) if certify else (None, "not requested")
-            diagnostics = {
-                "attempts": log.entries,
-                "retries": retries,
-                "failures": failures,
-                "time": time.perf_counter() - t_start,
-                "plan": dict(plan),
-                "backoff": bo,
-                "gamma_conditioning": g1,
-                "gamma_controller": g2,
-                "t": cond.t,
-                "margin": margin,
-                "lmi_status": rs.status,
-                "certificate": cert_note,
-                "max_closed_loop_real_part": float(poles.real.max()) if poles.size else None,
-            }
-            return HinfResult(
-                K=K, gamma=gamma, gamma_lmi=gamma_lmi, closed_loop=cl, certificate=cert, order=k,
-                R=T @ cond.R @ T.T, S=Ti.T @ cond.S @ Ti, plant=plant, diagnostics=diagnostics,
-            )  # fmt: skip
+        if index not in prepared:
+            prepared[index] = _prepare(P0, plans, index, prepared, ctx)
+        prep = prepared[index]
+        if isinstance(prep, str):
+            continue
+        n_trials += 1
+        out = _reconstruct(plant, prep, plans[index], bo, gamma_tol, ctx)
+        if isinstance(out, str):
+            failures.append(out)
+            continue
+        K, cl, gamma, cond, k, margin, poles, g1, g2 = out
+        Ps, sc, pr, rs = prep[:4]
+        T = sc.T
+        Ti = np.linalg.inv(T)
+        cert, cert_note = _certificate(cl, gamma) if certify else (None, "not requested")
+        diagnostics = {
+            "attempts": log.entries,
+            "retries": n_trials - 1,
+            "failures": failures,
+            "time": time.perf_counter() - t_start,
+            "plan": dict(plans[index]),
+            "backoff": bo,
+            "gamma_minimisations": gamma_mins,
+            "gamma_conditioning": g1,
+            "gamma_controller": g2,
+            "t": cond.t,
+            "margin": margin,
+            "lmi_status": rs.status,
+            "certificate": cert_note,
+            "max_closed_loop_real_part": float(poles.real.max()) if poles.size else None,
+        }
+        return HinfResult(
+            K=K, gamma=gamma, gamma_lmi=max(rs.gamma, 0.0), closed_loop=cl, certificate=cert, order=k,
+            R=T @ cond.R @ T.T, S=Ti.T @ cond.S @ Ti, plant=plant, diagnostics=diagnostics,
+        )  # fmt: skip
+    retries = max(n_trials - 1, 0)
+    all_infeasible = bool(prepared) and all(p == "infeasible" for p in prepared.values())
     statuses = "; ".join(failures)
     if all_infeasible and failures and not any("time budget" in f for f in failures):
         raise InfeasibleError(
