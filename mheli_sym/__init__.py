@@ -32,6 +32,7 @@ _EXPORTS: dict[str, str] = {
     "OperatingPoint": "trim",
     "LinearModel": "linearize",
     "design_hinf": "designs", "design_dob": "designs", "certify_design": "designs",
+    "emit_c": "codegen", "compile_simulator": "simulate", "parse_scenario": "scenarios",
 }
 
 __all__ = sorted(_EXPORTS)
