@@ -50,7 +50,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     h.add_argument("--out", required=True, help="controller JSON file to write")
     h.add_argument("--order", type=int, default=10, help="states of the reduced controller (default 10)")
     h.add_argument("--crossover", type=float, default=None,
-                   help="target crossover of the shaped loops [rad/s] (default 4)")
+                   help="target crossover of the shaped loops [rad/s] (default 10)")
     h.add_argument("--factor", type=float, default=1.1, help="gamma / gamma_min (default 1.1)")
     h.add_argument("--certify", action="store_true",
                    help="also certify eqs. (18)/(20) with the default weights and store the certificates")

@@ -52,19 +52,37 @@ class HinfWeights:
     Attributes
     ----------
     crossover : float
-        Target crossover frequency of each shaped axis [rad/s]. Default 4 rad/s: below the motor pole
-        and low enough that the loop tolerates about 10 dB of uncertainty at 10 rad/s (Fig. 5).
+        Target crossover frequency of each shaped axis [rad/s]. Default 10 rad/s: a decade above the
+        guidance loop (about 1.5 rad/s with the default guidance gains, so the two loops do not couple),
+        still a decade below the rotor-damping bound's 100 % frequency (``default_v_hf``, 45 rad/s) and
+        the motor pole (80 rad/s on the reference quadrotor).
     integral_ratio : float
         Corner of the integral action of ``W1``: ``a = integral_ratio * crossover`` [-]. Default 0.2.
     rate_weight : float or None
-        ``k_r`` [s]: weight of the measured rates ``p q r`` relative to the angles in ``W2``.
-        Default ``1 / crossover``.
+        ``k_r`` [s]: weight of the measured rates ``p q r`` relative to the angles in ``W2``: the
+        shaped loop gets a phase lead of ``atan(k_r * crossover)`` at crossover. Default
+        ``1.5 / crossover`` (56 degrees of lead).
     rolloff : float or None
         Roll-off frequency ``omega_r`` [rad/s] of the first-order low-pass on every measurement in
         ``W2``. Default ``10 * crossover``; ``math.inf`` gives a static ``W2``.
+
+    Notes
+    -----
+    How the defaults were chosen (reference quadrotor, measured with the guidance of
+    :func:`mheli_sym.closed_loop.default_gains` at ``omega_xy = 0.7``; ``benchmarks/bench_paper.py``
+    and the paper report reproduce the flights). The former defaults (crossover 4 rad/s,
+    ``k_r = 1/crossover``) gave epsilon 0.344 but only 37 degrees of phase margin at the plant input, a
+    43 % resonance peak of ``phi_ref -> phi`` and a peak ``|dp -> phi|`` of 0.146 rad per rad/s^2 at
+    pi rad/s; the guidance loop closed around that attitude loop had a mode with damping 0.09 at
+    2.9 rad/s, and the 6 rad/s^2 pulse of section 5 lost the vehicle. The defaults give crossover
+    10.2 rad/s, phase margin 43 degrees, no resonance peak, epsilon 0.358 (gamma 2.79), eq. (18) 0.45,
+    eq. (20) 0.56, a peak ``|dp -> phi|`` of 0.022 (7 times smaller) and a least damped guidance mode of
+    damping 0.5. ``k_r = 1/crossover`` keeps the resonance at any crossover (8 rad/s: peak 1.48);
+    ``k_r = 2/crossover`` or more damps it further but slows ``phi_ref -> phi`` (the rate feedback acts
+    on the measurement only) to half the crossover, which costs the guidance loop phase margin.
     """
 
-    crossover: float = 4.0
+    crossover: float = 10.0
     integral_ratio: float = 0.2
     rate_weight: float | None = None
     rolloff: float | None = None
@@ -92,7 +110,7 @@ class HinfWeights:
     @property
     def k_rate(self) -> float:
         """Rate weight ``k_r`` [s] actually used."""
-        return 1.0 / self.crossover if self.rate_weight is None else float(self.rate_weight)
+        return 1.5 / self.crossover if self.rate_weight is None else float(self.rate_weight)
 
     @property
     def omega_rolloff(self) -> float:
@@ -300,8 +318,8 @@ def design_hinf(
     op : OperatingPoint, optional
         Linearisation point; default ``model.trim_hover()``.
     weights : HinfWeights, optional
-        Shaping parameters (default ``HinfWeights()``: 4 rad/s crossover, integral action, rate weight,
-        roll-off at 40 rad/s). See :class:`HinfWeights`.
+        Shaping parameters (default ``HinfWeights()``: 10 rad/s crossover, integral action, rate weight
+        1.5/crossover, roll-off at 100 rad/s). See :class:`HinfWeights`.
     order : int
         States of the reduced controller (the paper uses 10, Fig. 4). Must be at least 3 (the integrators
         of ``W1``) and at most the full order; equal to the full order keeps ``K = K_full``.

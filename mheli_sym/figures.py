@@ -80,8 +80,8 @@ def loop_shape(omega: np.ndarray, sigma_s: np.ndarray, sigma_t: np.ndarray, boun
         ax.semilogx(omega, _db(sigma_t[:, i]), "g-", lw=1.2, label="sigma(T)" if i == 0 else None)
     ax.semilogx(omega, _db(bound), "k--", lw=1.5, label="1/|V_hf| (robust stability margin, eq. 18)")
     ax.set_xlabel("frequency [rad/s]")
-    ax.set_ylabel("[dB]")
-    ax.set_title(title or "Fig. 5: H-infinity loop: sensitivities and robust stability margin")
+    ax.set_ylabel("singular values [dB]")
+    ax.set_title(title or "Fig. 5: H-infinity loop (broken at the plant input): sigma(S), sigma(T), eq. (18) bound")
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=8)
     return save(fig, path)
@@ -103,10 +103,10 @@ def dob_loops(omega: np.ndarray, curves: Mapping[str, np.ndarray], path: str | P
         ph = np.degrees(np.unwrap(np.angle(h)))
         ph -= 360.0 * np.ceil(ph[0] / 360.0)       # same branch for every curve: start in (-360, 0]
         a2.semilogx(omega, ph, lw=1.3, label=label)
-    a1.set_ylabel("magnitude [dB]")
-    a2.set_ylabel("phase [deg]")
+    a1.set_ylabel("|l(j omega)| [dB]")
+    a2.set_ylabel("phase of l(j omega) [deg]")
     a2.set_xlabel("frequency [rad/s]")
-    a1.set_title(title or "Fig. 9: roll-channel DOB loop with and without the lead compensator")
+    a1.set_title(title or "Fig. 9: roll loop l at the plant input (uphi), with and without the lead of eq. (14)")
     for a in (a1, a2):
         a.grid(True, which="both", alpha=0.3)
     a1.legend(fontsize=8)
@@ -128,19 +128,21 @@ def sensitivity_comparison(omega: np.ndarray, designs: Mapping[str, tuple[np.nda
         a2.semilogx(omega, _db(s), lw=1.4, label=label)
     if bound is not None:
         a1.semilogx(omega, _db(bound), "k--", lw=1.2, label="1/|V_hf|")
-    a1.set_title("sigma_max(T)")
-    a2.set_title("sigma_max(S)")
+    a1.set_title("sigma_max(T): robust stability (eq. 18: below 1/|V_hf|)")
+    a2.set_title("sigma_max(S): tracking / disturbance rejection")
+    a1.set_ylabel("sigma_max(T) [dB]")
+    a2.set_ylabel("sigma_max(S) [dB]")
     for a in (a1, a2):
         a.set_xlabel("frequency [rad/s]")
-        a.set_ylabel("[dB]")
         a.grid(True, which="both", alpha=0.3)
         a.legend(fontsize=8)
-    fig.suptitle(title or "Fig. 11: robust stability and tracking performance")
+    fig.suptitle(title or "Fig. 11: robust stability and tracking performance (loops broken at the plant input)")
     return save(fig, path)
 
 
 def tracking(flights: Mapping[str, Mapping[str, Any]], path: str | Path, *, title: str = "",
-             error_bound: float = 5.0, tilt_bound: float = 1.2) -> Path:
+             error_bound: float = 5.0, tilt_bound: float = 1.2,
+             interval: tuple[float, float] | None = None) -> Path:
     """Fig. 12: circle tracking (path, attitude, cross-track error) of several flights.
 
     Parameters
@@ -148,6 +150,7 @@ def tracking(flights: Mapping[str, Mapping[str, Any]], path: str | Path, *, titl
     flights : label -> dict with ``t`` (K,), ``position`` (K, 3), ``reference`` (K, 3) NED [m],
         ``attitude`` (K, 3) phi theta psi [rad], ``error`` (K,) cross-track error [m].
     error_bound, tilt_bound : a flight leaving these bounds [m, rad] is drawn up to that instant only.
+    interval : (start, end) [s] of the disturbance, shaded in the time plots (e.g. the pulse of section 5).
     """
     plt = _plt()
     fig, axes = plt.subplots(2, 2, figsize=(12, 8.5), constrained_layout=True)
@@ -170,16 +173,20 @@ def tracking(flights: Mapping[str, Mapping[str, Any]], path: str | Path, *, titl
         ax_err.plot(t, err, lw=1.1, label=label)
         ax_phi.plot(t, np.degrees(att[:, 0]), lw=1.0, label=label)
         ax_theta.plot(t, np.degrees(att[:, 1]), lw=1.0, label=label)
+    if interval is not None:
+        for a in (ax_err, ax_phi, ax_theta):
+            a.axvspan(float(interval[0]), float(interval[1]), color="0.85", alpha=0.6, lw=0,
+                      label="perturbation")
     ax_path.set_xlabel("east [m]")
     ax_path.set_ylabel("north [m]")
     ax_path.set_aspect("equal", adjustable="datalim")
-    ax_path.set_title("path")
-    ax_err.set_title("cross-track error")
-    ax_err.set_ylabel("[m]")
+    ax_path.set_title("path (NED, seen from above)")
+    ax_err.set_title("cross-track error (lateral and vertical)")
+    ax_err.set_ylabel("cross-track error [m]")
     ax_phi.set_title("roll phi")
     ax_theta.set_title("pitch theta")
-    for a in (ax_phi, ax_theta):
-        a.set_ylabel("[deg]")
+    ax_phi.set_ylabel("phi [deg]")
+    ax_theta.set_ylabel("theta [deg]")
     for a in (ax_err, ax_phi, ax_theta):
         a.set_xlabel("t [s]")
     for a in axes.ravel():
@@ -190,35 +197,61 @@ def tracking(flights: Mapping[str, Mapping[str, Any]], path: str | Path, *, titl
 
 
 def robustness_maps(k_d: Sequence[float], omega_d: Sequence[float], maps: Mapping[str, np.ndarray],
-                    path: str | Path, *, title: str = "", vmax: float | None = None) -> Path:
-    """Robustness maps: max cross-track error over the (k_d, omega_d) grid, unbounded flights hatched.
+                    path: str | Path, *, bounded: Mapping[str, np.ndarray] | None = None,
+                    claimed: Mapping[str, tuple[float, float]] | None = None, error_bound: float = 5.0,
+                    channels: Sequence[str] = ("dp", "dq"), title: str = "") -> Path:
+    """Robustness maps: max cross-track error over the (k_d, omega_d) grid, unbounded flights crossed out.
+
+    One cell per grid point (the grid is not uniform, so the axes are the grid values, not a linear
+    scale). Colours: max cross-track error on a log scale up to ``error_bound``; grey cells with a red
+    cross: flights that were not bounded (diverged, left ``error_bound`` or tilted beyond the bound).
 
     Parameters
     ----------
-    k_d : (n_k,) disturbance amplitudes [rad/s^2]; omega_d : (n_w,) frequency parameters of
-        ``k_d sin(pi omega_d t + 1)``.
+    k_d : (n_k,) amplitudes [rad/s^2]; omega_d : (n_w,) frequency parameters of ``k_d sin(pi omega_d t + 1)``
+        (angular frequency ``pi omega_d`` [rad/s]).
     maps : label -> (n_k, n_w) max cross-track error [m], ``inf`` (or nan) where the flight diverged.
+    bounded : label -> (n_k, n_w) bool, the bounded-flight verdicts (default: finite and < error_bound).
+    claimed : label -> (k_max, omega_max): the paper's stable region, outlined (section 5).
+    error_bound : [m]; channels : the perturbed channels (title).
     """
     plt = _plt()
     from matplotlib.colors import LogNorm
+    from matplotlib.patches import Rectangle
 
     k_d, omega_d = np.asarray(k_d, float), np.asarray(omega_d, float)
-    fig, axes = plt.subplots(1, len(maps), figsize=(5.6 * len(maps), 4.4), squeeze=False)
-    finite = np.concatenate([np.asarray(m, float)[np.isfinite(m)].ravel() for m in maps.values()] + [[1e-3]])
-    top = vmax if vmax is not None else max(float(finite.max()), 1e-2)
-    norm = LogNorm(vmin=max(min(float(finite[finite > 0].min()), top / 10), 1e-3), vmax=top)
+    fig, axes = plt.subplots(1, len(maps), figsize=(5.8 * len(maps), 4.8), squeeze=False,
+                             constrained_layout=True)
+    finite = np.concatenate([np.asarray(m, float)[np.isfinite(m)].ravel() for m in maps.values()] + [[1e-2]])
+    low = max(min(float(finite[finite > 0].min()), error_bound / 100.0), 1e-3)
+    norm = LogNorm(vmin=low, vmax=float(error_bound))
+    cmap = plt.get_cmap("viridis").copy()
+    cmap.set_bad("#d9d9d9")
+    im = None
     for ax, (label, m) in zip(axes[0], maps.items(), strict=True):
         m = np.asarray(m, dtype=float)
-        shown = np.where(np.isfinite(m), np.maximum(m, norm.vmin), np.nan)
-        im = ax.pcolormesh(omega_d, k_d, shown, norm=norm, cmap="viridis", shading="nearest")
-        bad = ~np.isfinite(m)
-        if bad.any():
-            ww, kk = np.meshgrid(omega_d, k_d)
-            ax.scatter(ww[bad], kk[bad], marker="x", color="red", s=30, label="unbounded")
-            ax.legend(fontsize=8, loc="upper right")
-        ax.set_xlabel("omega_d")
+        ok = (np.isfinite(m) & (m < error_bound)) if bounded is None or label not in bounded else \
+            np.asarray(bounded[label], bool)
+        shown = np.where(ok, np.clip(m, low, error_bound), np.nan)
+        im = ax.imshow(shown, origin="lower", aspect="auto", cmap=cmap, norm=norm, interpolation="nearest")
+        kk, ww = np.nonzero(~ok)
+        if kk.size:
+            ax.scatter(ww, kk, marker="x", color="red", s=28, label="not bounded")
+        if claimed and label in claimed:
+            kmax, wmax = claimed[label]
+            nk, nw = int(np.sum(k_d <= kmax + 1e-12)), int(np.sum(omega_d <= wmax + 1e-12))
+            if nk and nw:
+                ax.add_patch(Rectangle((-0.5, -0.5), nw, nk, fill=False, ls="--", lw=2.0, ec="white"))
+                ax.plot([], [], "--", color="0.4", lw=2.0,
+                        label=f"paper: stable for k_d <= {kmax:g}, omega_d <= {wmax:g}")
+        ax.set_xticks(range(len(omega_d)), [f"{w:g}" for w in omega_d])
+        ax.set_yticks(range(len(k_d)), [f"{k:g}" for k in k_d])
+        ax.set_xlabel("omega_d [-]  (perturbation frequency pi omega_d [rad/s])")
         ax.set_ylabel("k_d [rad/s^2]")
-        ax.set_title(label)
-        fig.colorbar(im, ax=ax, label="max cross-track error [m]")
-    fig.suptitle(title or "Robustness to k_d sin(pi omega_d t + 1) on dp, dq (section 5)")
+        ax.set_title(f"{label}: {int(ok.sum())} of {ok.size} flights bounded")
+        if kk.size or (claimed and label in claimed):
+            ax.legend(fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.13), ncol=2, frameon=False)
+    fig.colorbar(im, ax=list(axes[0]), label=f"max cross-track error [m] (bounded: < {error_bound:g} m)")
+    fig.suptitle(title or "Robustness maps (section 5): load perturbation Delta = k_d sin(pi omega_d t + 1) on "
+                 f"{', '.join(channels)}, 4 m/s circle")
     return save(fig, path)

@@ -230,6 +230,12 @@ def _row(claim: str, paper: str, ours: str, holds: bool | None, note: str = "") 
     return {"claim": claim, "paper": paper, "ours": ours, "holds": holds, "note": note}
 
 
+def _num(d: dict, key: str, fmt: str = ".3g") -> str:
+    """``d[key]`` formatted, ``n/a`` when missing or not finite."""
+    v = d.get(key)
+    return format(v, fmt) if isinstance(v, int | float) and math.isfinite(v) else "n/a"
+
+
 def _region_ok(sweep: dict, k_max: float, w_max: float) -> bool | None:
     """All grid flights with k_d <= k_max and omega_d <= w_max bounded (None: no such grid point)."""
     k, w, b = np.asarray(sweep["k_d"]), np.asarray(sweep["omega_d"]), np.asarray(sweep["bounded"], bool)
@@ -254,34 +260,43 @@ def claims(metrics: dict) -> tuple[dict, ...]:
     sh, sd = h["sweep"], d["sweep"]
     nh, nd = int(np.sum(sh["bounded"])), int(np.sum(sd["bounded"]))
     region_h, region_d = _region_ok(sh, 10.0, 20.0), _region_ok(sd, 8.0, 6.0)
+    lh, ld = h.get("loop") or {}, d.get("loop") or {}
+    loop_txt = (f"H-infinity roll loop crossover {_num(lh, 'crossover')} rad/s, peak |dp -> phi| "
+                f"{_num(lh, 'disturbance_peak')} rad per rad/s^2 at {_num(lh, 'disturbance_peak_frequency')} rad/s, "
+                f"least damped guidance pole zeta = {_num(lh, 'guidance_damping')} at "
+                f"{_num(lh, 'guidance_frequency')} rad/s (DOB: {_num(ld, 'crossover')} rad/s, "
+                f"{_num(ld, 'disturbance_peak')}, zeta = {_num(ld, 'guidance_damping')})")
     rows.append(_row(
         "H-infinity flight stays bounded for k_d <= 10, omega_d <= 20", "stable up to about k_d <= 10, "
         "omega_d <= 20", f"largest bounded k_d per omega_d: {sh['stable_region']}", region_h,
-        "" if region_h else "fails at low omega_d: the H-infinity attitude loop has a low crossover (the price "
-        "of its robust stability margin, Fig. 5), so slow perturbations tilt the vehicle far, and the guidance "
-        "loop around it has a lightly damped mode near 3 rad/s (omega_d = 1 is pi rad/s) that they excite; "
-        "the guidance gains are the same for both designs"))
+        "" if region_h else "the perturbation tilts the vehicle too far for the loop to recover: " + loop_txt +
+        "; the guidance gains are the same for both designs"))
     rows.append(_row(
         "DOB flight stays bounded for k_d <= 8, omega_d <= 6", "stable up to about k_d <= 8, omega_d <= 6",
         f"largest bounded k_d per omega_d: {sd['stable_region']}", region_d))
     rows.append(_row(
         "H-infinity has the larger stable region of the (k_d, omega_d) map", "H-infinity larger (k_d 10 vs 8, "
         "omega_d 20 vs 6)", f"bounded grid flights: {nh} (H-inf) vs {nd} (DOB) of {np.size(sh['bounded'])}",
-        bool(nh > nd), "" if nh > nd else "our DOB is the more robust in flight: its observers cancel the load "
-        "perturbation below their bandwidth, which is what the sweep excites most; the paper's sweep units "
-        "and airframe are unknown"))
+        bool(nh > nd), "" if nh > nd else "our DOB is at least as robust in flight: its observers cancel the load "
+        "perturbation below their bandwidth, which is what the sweep excites most (" + loop_txt + "); eq. (18) "
+        "measures robustness to rotor-damping uncertainty, not to the size of the additive perturbation that the "
+        "sweep varies; the paper's sweep units and airframe are unknown"))
     sl_h = (_db(h["sigma_S_0.1"]) - _db(h["sigma_S_0.01"])) / 1.0
     sl_d = (_db(d["sigma_S_0.1"]) - _db(d["sigma_S_0.01"])) / 1.0
     rows.append(_row(
         "DOB has the lower sigma_max(S) at low frequency", "S of the DOB system displays a steeper decline at "
         "low frequency (Fig. 11)", f"sigma_max(S(j0.1)) = {_db(h['sigma_S_0.1']):.1f} dB (H-inf) vs "
-        f"{_db(d['sigma_S_0.1']):.1f} dB (DOB)", bool(d["sigma_S_0.1"] < h["sigma_S_0.1"])))
+        f"{_db(d['sigma_S_0.1']):.1f} dB (DOB)", bool(d["sigma_S_0.1"] < h["sigma_S_0.1"]),
+        "" if d["sigma_S_0.1"] < h["sigma_S_0.1"] else "our H-infinity weights give integral action up to "
+        f"{_num(h.get('weights') or {}, 'integral_corner')} rad/s under a {_num(lh, 'crossover')} rad/s crossover, "
+        f"more low-frequency loop gain than the LQG + DOB (crossover {_num(ld, 'crossover')} rad/s, integral action "
+        "only through the observers); the trade-off the paper describes (H-infinity giving up tracking for "
+        "margin) does not appear with these weights: H-infinity has both the smaller eq. (18) and the lower S"))
     rows.append(_row(
         "DOB has the steeper sigma_max(S) at low frequency", "steeper decline (Fig. 11)",
         f"slope 0.01-0.1 rad/s: {sl_h:.1f} dB/dec (H-inf) vs {sl_d:.1f} dB/dec (DOB)", bool(sl_d > sl_h + 1.0),
         "slopes within 1 dB/decade count as equal" + ("" if sl_d > sl_h + 1.0 else "; both loops have the same "
-        "asymptotic slope (set by the plant's double integration and one integral action); the DOB's S is "
-        "lower by a constant factor, not steeper")))
+        "asymptotic slope, 60 dB/decade (set by the plant's double integration and one integral action)")))
     eh, ed = h["scenarios"]["sine"], d["scenarios"]["sine"]
     better = bool(ed["rms_deviation"] < eh["rms_deviation"])
     rows.append(_row(
@@ -297,8 +312,7 @@ def claims(metrics: dict) -> tuple[dict, ...]:
         "magnitude 6", f"pulse: max cross-track {ph['max_error']:.3g} m (H-inf, bounded={ph['bounded']}) vs "
         f"{pd['max_error']:.3g} m (DOB, bounded={pd['bounded']})", both,
         "" if both else "a 6 rad/s^2 pulse on roll and pitch at once is more than the design that failed "
-        "rejects: with its low attitude crossover the pulse tilts the vehicle by tens of degrees (Fig. 12) and "
-        "the loop, with saturated motors and the lightly damped guidance mode, is lost"))
+        "rejects: " + loop_txt))
     hi = {}
     for n, x in (("H-inf", h), ("DOB", d)):
         reg = x["stable_region"]
@@ -317,7 +331,10 @@ def claims(metrics: dict) -> tuple[dict, ...]:
     rows.append(_row(
         "H-infinity tolerates about 10 dB of uncertainty at 10 rad/s", "almost 10 dB at 10 rad/s (Fig. 5)",
         f"1/sigma_max(T(j10)) = {tol:.1f} dB (3x3 loop at the plant input)", bool(tol >= 7.0),
-        "holds when at least 7 dB; the design's weights put the crossover at 4 rad/s"))
+        "holds when at least 7 dB" + ("" if tol >= 7.0 else "; the design's weights put the crossover at "
+        f"{_num(h.get('weights') or {}, 'crossover')} rad/s (measured {_num(lh, 'crossover')} rad/s), so |T(j10)| is "
+        "near 1 by construction; 10 dB at 10 rad/s needs a crossover near 3 rad/s, too close on this airframe to "
+        "the guidance loop (about 1.5 rad/s): a lightly damped guidance mode, and the pulse flight is lost")))
     s4 = _db(h["sigma_S_1e-4"])
     rows.append(_row(
         "H-infinity sensitivity of -160 dB at low frequency", "-160 dB sensitivity at low frequencies (Fig. 5)",
@@ -360,6 +377,7 @@ def run_paper(
     from .airframe import load_airframe, reference_airframe_path
     from .closed_loop import CompiledLoop, default_gains, pulse, sine
     from .designs import DobSettings, default_v_hf, design_dob, design_hinf
+    from .loop_properties import attitude_loop_properties
     from .model import UniversalModel
     from .report import paper_report, write_json
     from .simulate import compile_simulator
@@ -393,6 +411,9 @@ def run_paper(
     dob_nolead = design_dob(model, op=op, settings=replace(DobSettings(), lead=None))
     secs["designs"] = time.perf_counter() - t0
 
+    gains = default_gains(model, op, **dict(st.guidance))
+    loop_props = {n: attitude_loop_properties(des, gains) for n, des in (("hinf", hinf), ("dob", dob))}
+
     t0 = time.perf_counter()
     prog.step("certificates: eqs. (18) and (20)")
     certs = {n: _criteria(des, st.certify) for n, des in (("hinf", hinf), ("dob", dob))}
@@ -415,7 +436,6 @@ def run_paper(
     t0 = time.perf_counter()
     prog.step("compiling the closed loops (guidance + attitude controller + model)")
     traj = circle(radius=st.radius, speed=st.speed)
-    gains = default_gains(model, op, **dict(st.guidance))
     sim = compile_simulator(model, st.dt)
     compiled = {n: CompiledLoop(model, ctrl[n], traj, op=op, dt=st.dt, control_dt=st.control_dt, gains=gains,
                                 simulator=sim, error_bound=st.error_bound) for n in ctrl}
@@ -475,6 +495,7 @@ def run_paper(
             "sigma_S_1e-4": pts["0.0001"]["sigma_S"],
             "sigma_T_10": pts["10"]["sigma_T"],
             "controller_order": int(ctrl[n].nstates),
+            "loop": loop_props[n].to_dict(),
             "scenarios": {s: {"rms_error": f.metrics.rms_error, "max_error": f.metrics.max_error,
                               "bounded": f.metrics.bounded, "max_tilt": f.metrics.max_tilt,
                               **_deviation(f, flights[n]["nominal"]),
@@ -484,6 +505,8 @@ def run_paper(
         }
         if n == "hinf":
             m.update(gamma=float(des.gamma), epsilon=float(des.epsilon), gamma_min=float(des.gamma_min),
+                     weights={**des.weights.to_dict(),
+                              "integral_corner": des.weights.integral_ratio * des.weights.crossover},
                      full_order=int(des.K_full.nstates), reduction_bound=float(des.reduction_bound))
         metrics[n] = m
     metrics["certificates"] = {n: c.to_dict() for n, c in certs.items()}
@@ -510,10 +533,18 @@ def run_paper(
                                    bound, out / "fig11_sensitivities.png")
     what = {"pulse": f"pulse of magnitude {st.pulse_magnitude:g}",
             "sine": f"sine k_d = {st.sine[0]:g}, omega_d = {st.sine[1]:g}"}
+    names = {"hinf": "H-infinity (3.1)", "dob": "LQG + DOB (3.2)"}
+    panels = {"pulse": "Fig. 12(a, b)", "sine": "Fig. 12(c, d)"}
     for s in ("pulse", "sine"):
-        figures.tracking({n: flights[n][s].figure_data() for n in flights}, out / f"fig12_{s}.png",
-                         title=f"Fig. 12: circle tracking under the {what[s]} on {', '.join(st.channels)}")
-    figures.robustness_maps(st.k_d, st.omega_d, {n: sweeps[n].max_error for n in sweeps}, out / "robustness_maps.png")
+        figures.tracking({names[n]: flights[n][s].figure_data() for n in flights}, out / f"fig12_{s}.png",
+                         title=f"{panels[s]}: circle at {st.speed:g} m/s under the {what[s]} [rad/s^2] on "
+                               f"{', '.join(st.channels)}", error_bound=st.error_bound,
+                         interval=(10.0, 15.0) if s == "pulse" else None)
+    figures.robustness_maps(st.k_d, st.omega_d, {names[n]: sweeps[n].max_error for n in sweeps},
+                            out / "robustness_maps.png",
+                            bounded={names[n]: np.asarray(sweeps[n].bounded, bool) for n in sweeps},
+                            claimed={names["hinf"]: (10.0, 20.0), names["dob"]: (8.0, 6.0)},
+                            error_bound=st.error_bound, channels=st.channels)
     files += ["fig4_controller_reduction.png", "fig5_hinf_loop.png", "fig9_dob_lead.png", "fig11_sensitivities.png",
               "fig12_pulse.png", "fig12_sine.png", "robustness_maps.png"]
     secs["figures"] = time.perf_counter() - t0

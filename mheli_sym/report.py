@@ -285,6 +285,19 @@ def paper_report(metrics: dict, claims: Sequence[dict]) -> Report:
         ("controller states", _f(h["controller_order"]), _f(d["controller_order"])),
         ("gamma, epsilon (eq. 10)", f"{_f(h['gamma'])}, {_f(h['epsilon'])}", "-"),
     ]
+    lh, ld = h.get("loop"), d.get("loop")
+    if lh and ld:
+        def pair(key: str, key2: str, fmt: str = ".3g") -> tuple[str, str]:
+            return tuple(f"{_f(x[key], fmt)} / {_f(x[key2], fmt)}" for x in (lh, ld))  # type: ignore[return-value]
+
+        rows += [
+            ("roll loop at the plant input: crossover [rad/s] / phase margin [deg]",
+             *pair("crossover", "phase_margin")),
+            ("peak |dp -> phi| [rad per rad/s^2] / at [rad/s]", *pair("disturbance_peak", "disturbance_peak_frequency")),
+            ("phi_ref -> phi: peak [-] / -3 dB bandwidth [rad/s]", *pair("reference_peak", "reference_bandwidth")),
+            ("guidance loop (eq. 16) around it: least damping [-] / at [rad/s]",
+             *pair("guidance_damping", "guidance_frequency")),
+        ]
     for s in sc:
         a, b = h["scenarios"][s], d["scenarios"][s]
         rows.append((f"{s}: RMS / max cross-track error [m]",

@@ -71,15 +71,22 @@ def test_claims_that_hold(study):
         assert x["robust_stability"] < 1.0 and x["mixed_sensitivity"] < 1.0
     # H-infinity has the larger robust stability margin: smaller ||V_hf T|| (eq. 18)
     assert h["robust_stability"] < d["robust_stability"]
-    # the DOB loop has the lower sigma_max(S) at low frequency (Fig. 11)
-    assert d["sigma_S_0.1"] < h["sigma_S_0.1"] and d["sigma_S_1"] < h["sigma_S_1"]
     # the DOB rejects the continuous perturbation better (less deviation from the nominal flight)
     assert d["scenarios"]["sine"]["rms_deviation"] < h["scenarios"]["sine"]["rms_deviation"]
-    # the DOB flies through the square pulse of magnitude 6; stays bounded wherever H-infinity does
-    assert d["scenarios"]["pulse"]["bounded"]
-    assert d["scenarios"]["pulse"]["max_error"] < 2.0
+    # both designs fly through the square pulse of magnitude 6 (Fig. 12(b)), within 2 m of the path
+    for x in (h, d):
+        assert x["scenarios"]["pulse"]["bounded"]
+        assert x["scenarios"]["pulse"]["max_error"] < 2.0
+        assert x["scenarios"]["pulse"]["max_tilt"] < 0.6
+    # H-infinity stays bounded for k_d <= 10 at every omega_d of the grid (paper: k_d <= 10, omega_d <= 20)
     hb, db = h["sweep"]["bounded"], d["sweep"]["bounded"]
+    k_d = h["sweep"]["k_d"]
+    assert all(hb[i][j] for i in range(len(k_d)) if k_d[i] <= 10.0 for j in range(len(hb[0])))
+    # the DOB stays bounded wherever H-infinity does
     assert all(db[i][j] for i in range(len(hb)) for j in range(len(hb[0])) if hb[i][j])
+    # the linear reason (mheli_sym.loop_properties): both attitude loops well inside the guidance loop
+    for x in (h, d):
+        assert x["loop"]["guidance_damping"] > 0.4 and x["loop"]["phase_margin"] > 40.0
     # nominal 4 m/s circle tracked by both, well within a metre
     for x in (h, d):
         assert x["scenarios"]["nominal"]["max_error"] < 1.0
@@ -87,6 +94,8 @@ def test_claims_that_hold(study):
     rows = {r["claim"]: r["holds"] for r in m["claims"]}
     assert rows["H-infinity has the larger robust stability margin (eq. 18)"] is True
     assert rows["DOB rejects the continuous perturbation better"] is True
+    assert rows["Both designs reject the square pulse"] is True
+    assert rows["H-infinity flight stays bounded for k_d <= 10, omega_d <= 20"] is True
     assert rows == {r["claim"]: r["holds"] for r in claims(m)}
 
 
