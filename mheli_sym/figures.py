@@ -222,11 +222,11 @@ def robustness_maps(k_d: Sequence[float], omega_d: Sequence[float], maps: Mappin
     k_d, omega_d = np.asarray(k_d, float), np.asarray(omega_d, float)
     fig, axes = plt.subplots(1, len(maps), figsize=(5.8 * len(maps), 4.8), squeeze=False,
                              constrained_layout=True)
-    finite = np.concatenate([np.asarray(m, float)[np.isfinite(m)].ravel() for m in maps.values()] + [[1e-2]])
-    low = max(min(float(finite[finite > 0].min()), error_bound / 100.0), 1e-3)
+    finite = np.concatenate([np.asarray(m, float)[np.isfinite(m)].ravel() for m in maps.values()])
+    finite = finite[finite > 0]
+    low = max(min(0.8 * float(finite.min()) if finite.size else 1e-3, error_bound / 10.0), 1e-3)
     norm = LogNorm(vmin=low, vmax=float(error_bound))
-    cmap = plt.get_cmap("viridis").copy()
-    cmap.set_bad("#d9d9d9")
+    cmap = plt.get_cmap("viridis").with_extremes(bad="#d9d9d9")
     im = None
     for ax, (label, m) in zip(axes[0], maps.items(), strict=True):
         m = np.asarray(m, dtype=float)

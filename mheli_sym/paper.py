@@ -333,8 +333,9 @@ def claims(metrics: dict) -> tuple[dict, ...]:
         f"1/sigma_max(T(j10)) = {tol:.1f} dB (3x3 loop at the plant input)", bool(tol >= 7.0),
         "holds when at least 7 dB" + ("" if tol >= 7.0 else "; the design's weights put the crossover at "
         f"{_num(h.get('weights') or {}, 'crossover')} rad/s (measured {_num(lh, 'crossover')} rad/s), so |T(j10)| is "
-        "near 1 by construction; 10 dB at 10 rad/s needs a crossover near 3 rad/s, too close on this airframe to "
-        "the guidance loop (about 1.5 rad/s): a lightly damped guidance mode, and the pulse flight is lost")))
+        "near 1 by construction; 10 dB at 10 rad/s needs a crossover near 3 rad/s, close to the guidance loop "
+        "(about 1.5 rad/s): on the reference quadrotor the former default (crossover 4 rad/s, 6.1 dB at 10 rad/s) "
+        "left a guidance mode of damping 0.09 at 2.9 rad/s and lost the pulse flight (HinfWeights notes)")))
     s4 = _db(h["sigma_S_1e-4"])
     rows.append(_row(
         "H-infinity sensitivity of -160 dB at low frequency", "-160 dB sensitivity at low frequencies (Fig. 5)",

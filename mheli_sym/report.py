@@ -334,6 +334,9 @@ def paper_report(metrics: dict, claims: Sequence[dict]) -> Report:
         "(the paper's law has none).",
         "The paper gives no airframe data, no circle radius, no sweep units and no V_hf/V_lf: the numbers of "
         "its claims are compared in kind, not expected to match.",
+        *([f"H-infinity weights (HinfWeights, section 3.1): {h['weights']}: crossover chosen for loop properties "
+           "(a decade above the guidance loop, a decade below the motor pole and the 100 % point of V_hf), "
+           "not for the claims table."] if h.get("weights") else []),
         *metrics.get("notes", []),
     ]
     for it in items:
