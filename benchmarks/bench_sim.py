@@ -67,6 +67,8 @@ print(json.dumps({{"compiled_sim": sim.library.info.compiled, "compiled_loop": l
 
 
 CPU: dict[str, float] = {}
+BEST: dict[str, float] = {}
+"""Best (minimum) wall time per method [s]: the least disturbed repeat on a shared machine."""
 """Median process CPU time per method [s] (less sensitive than wall time to other jobs on the machine)."""
 
 
@@ -79,6 +81,7 @@ def median_time(fn, repeats: int, label: str | None = None) -> tuple[float, obje
         cpu.append(time.process_time() - c0)
     if label:
         CPU[label] = float(np.median(cpu))
+        BEST[label] = float(np.min(times))
     return float(np.median(times)), out
 
 
@@ -173,7 +176,7 @@ def main(argv=None) -> int:
     for th in (1, 2):
         t_b[th], bres = median_time(
             lambda th=th: loop.simulate_batch(1.0, x0=xb, disturbances=scenario, threads=th, block=50,
-                                              store="final"), max(1, args.repeats // 2))
+                                              store="final"), max(3, args.repeats // 2), f"batch {th}")
     one = loop.simulate(1.0, x0=xb[123], disturbance=scenario)
     batch_err = float(np.max(np.abs(bres.x_final[123] - one.x[-1])))
 
@@ -201,18 +204,20 @@ def main(argv=None) -> int:
     base = rows["compiled simulator"]
     print(f"\nbench_sim: {steps} RK4 steps ({DURATION:g} s at {1 / DT:g} Hz), paper_quad, LQR hover loop, "
           f"dp = 2 sin(pi t + 1); load average {os.getloadavg()[0]:.2f}")
-    print(f"{'method':<32}{'median [ms]':>14}{'x compiled':>14}{'CPU [ms]':>12}{'x compiled':>14}")
+    print(f"{'method':<32}{'median [ms]':>14}{'x compiled':>12}{'best [ms]':>12}{'CPU [ms]':>12}"
+          f"{'x compiled':>12}")
     for name in ("numpy RK4 loop", "solve_ivp RK45 rtol 1e-6", "CasADi interpreted mapaccum",
                  "compiled simulator"):
-        print(f"{name:<32}{rows[name] * 1e3:>14.2f}{rows[name] / base:>14.1f}{CPU[name] * 1e3:>12.2f}"
-              f"{CPU[name] / CPU['compiled simulator']:>14.1f}")
+        print(f"{name:<32}{rows[name] * 1e3:>14.2f}{rows[name] / base:>12.1f}{BEST[name] * 1e3:>12.2f}"
+              f"{CPU[name] * 1e3:>12.2f}{CPU[name] / CPU['compiled simulator']:>12.1f}")
     print(f"\naccuracy vs numpy RK4 (same step): {err_np:.2e} (max rel.), interpreter {err_interp:.2e}, "
           f"solve_ivp final state {err_ivp:.2e}")
     print(f"code generation (emit_c, {gen.source_bytes} bytes C): {t_codegen * 1e3:.1f} ms")
     print(f"compile -O1: simulator library {compile_sim:.3f} s, closed-loop library {compile_loop:.3f} s")
     print(f"first result (model + trim + codegen + compile + 30 s run): {t_first:.3f} s")
     print(f"batch 1000 runs x 1 s: 1 thread {t_b[1]:.3f} s ({B / t_b[1]:.0f} runs/s), 2 threads "
-          f"{t_b[2]:.3f} s ({B / t_b[2]:.0f} runs/s), speed-up {t_b[1] / t_b[2]:.2f}x; "
+          f"{t_b[2]:.3f} s ({B / t_b[2]:.0f} runs/s), speed-up {t_b[1] / t_b[2]:.2f}x (best of repeats: "
+          f"{BEST['batch 1']:.3f} s / {BEST['batch 2']:.3f} s = {BEST['batch 1'] / BEST['batch 2']:.2f}x); "
           f"batch vs single run {batch_err:.1e}")
     print(f"batch library (OpenMP map of 50 runs) compile: {batch_compile:.3f} s")
     print(f"Python->C overhead per buffer call: {t_call * 1e6:.3f} us")
@@ -231,7 +236,7 @@ def main(argv=None) -> int:
     print("\ntargets: " + "; ".join(f"{n}: {'yes' if ok else 'NO'}" for n, ok in checks))
     if args.json:
         Path(args.json).write_text(json.dumps({
-            "medians_s": rows, "cpu_medians_s": CPU, "err_numpy": err_np, "err_interp": err_interp, "err_ivp": err_ivp,
+            "medians_s": rows, "cpu_medians_s": CPU, "best_s": BEST, "err_numpy": err_np, "err_interp": err_interp, "err_ivp": err_ivp,
             "codegen_s": t_codegen, "compile_sim_s": compile_sim, "compile_loop_s": compile_loop,
             "first_result_s": t_first, "batch_1thread_s": t_b[1], "batch_2threads_s": t_b[2],
             "call_overhead_s": t_call, "second_run": second, "batch_compile_s": batch_compile,
