@@ -271,6 +271,15 @@ def paper_report(metrics: dict, claims: Sequence[dict]) -> Report:
         "guidance eqs. 15-16, attitude controller, allocation D_s, nonlinear model) in the compiled simulator, "
         "and the (k_d, omega_d) robustness sweep.")
     rep.paragraph(f"Airframe file: {af['file']}. Run time: {metrics.get('seconds', {}).get('total', float('nan')):.1f} s.")
+    held = [c for c in claims if c["holds"] is True]
+    failed = [c["claim"] for c in claims if c["holds"] is False]
+    pulse = {n: metrics[n]["scenarios"]["pulse"] for n in ("hinf", "dob")}
+    rep.paragraph(
+        f"Summary: {len(held)} of {len(claims)} of the paper's claims hold in this reproduction"
+        + (f"; not holding: {'; '.join(failed)} (reasons in the claims table)" if failed else "") + ". "
+        + "Square pulse of section 5: " + ", ".join(
+            f"{lab} {'bounded' if p['bounded'] else 'LOST'} (max cross-track {_f(p['max_error'], '.3g')} m)"
+            for lab, p in (("H-infinity", pulse["hinf"]), ("LQG + DOB", pulse["dob"]))) + ".")
     rep.heading("Results", 2)
     sc = ("nominal", "pulse", "sine")
     rows = [
