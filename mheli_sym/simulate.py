@@ -573,10 +573,10 @@ class ClosedLoop:
             flags = tuple(s._build["flags"] or ("-O1",))
             build = dict(s._build, flags=(*flags, "-fopenmp"))
             try:
-                lib = compile_functions(maps, name, warn_stacklevel=4, extra_source=helper, **build)
+                lib = compile_functions(maps, name, warn_stacklevel=3, extra_source=helper, **build)
             except CodegenError:  # compiler without OpenMP: serial maps
                 build["flags"] = flags
-                lib = compile_functions(maps, name, warn_stacklevel=4, extra_source=helper, **build)
+                lib = compile_functions(maps, name, warn_stacklevel=3, extra_source=helper, **build)
             setter = None
             if not lib.info.interpreted:
                 import ctypes
