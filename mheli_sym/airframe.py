@@ -547,10 +547,19 @@ def _build_rotor(table: Mapping[str, Any], default: Mapping[str, Any], index: in
     values = {}
     for key in PHYSICAL_KEYS:
         kw = rw.at(key)
-        if key == "torque_coefficient" and allow_zero_torque:
-            values[key] = chk.nonnegative(merged[key], kw, unit=_UNITS[key])
-        else:
-            values[key] = chk.positive(merged[key], kw, unit=_UNITS[key])
+        try:
+            if key == "torque_coefficient" and allow_zero_torque:
+                values[key] = chk.nonnegative(merged[key], kw, unit=_UNITS[key])
+            else:
+                values[key] = chk.positive(merged[key], kw, unit=_UNITS[key])
+        except AirframeError as exc:
+            if key in table:
+                raise
+            # the bad value is the [rotor_default] one, which this rotor inherits: say so
+            err = AirframeError(f"{exc} (the value comes from [rotor_default] {key})")
+            err.file, err.key = exc.file, exc.key
+            err.rotor = getattr(exc, "rotor", None)  # type: ignore[attr-defined]
+            raise err from None
     return Rotor(name=name, position=position, axis=axis / norm, direction=spin, **values)
 
 

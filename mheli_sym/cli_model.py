@@ -30,28 +30,37 @@ _AT_KEYS: dict[str, dict[str, str]] = {
 }
 
 
-def parse_at(text: str) -> tuple[str, dict[str, float]]:
-    """Parse ``--at``: ``hover``, ``rate:p=2.0``, ``flight:vx=4,vy=0`` -> (kind, keyword arguments)."""
+def parse_at(text: str) -> tuple[str, dict[str, Any]]:
+    """Parse ``--at``: ``hover``, ``rate:p=2.0``, ``flight:vx=4,vy=0`` -> (kind, keyword arguments).
+
+    ``flight:...,psi=velocity`` points the nose along the horizontal velocity (``heading="velocity"``
+    of :func:`mheli_sym.trim.trim_flight`); otherwise every value is a number.
+    """
     kind, _, rest = str(text).strip().partition(":")
     kind = kind.strip()
     if kind not in _AT_KEYS:
         raise MheliError(f"--at {text!r}: unknown trim {kind!r}; valid: hover, rate:p=..,q=..,r=.., "
-                         "flight:vx=..,vy=..,vz=..")
+                         "flight:vx=..,vy=..,vz=..[,psi=..|psi=velocity]")
     keys = _AT_KEYS[kind]
-    out: dict[str, float] = {}
+    out: dict[str, Any] = {}
     for item in filter(None, (s.strip() for s in rest.split(","))):
         key, eq, value = item.partition("=")
         key = key.strip()
         if not eq or key not in keys:
             raise MheliError(f"--at {text!r}: {item!r} is not KEY=VALUE with KEY one of "
                              f"{', '.join(keys)} for a {kind} trim")
+        if kind == "flight" and key == "psi" and value.strip() == "velocity":
+            if "heading" in out:
+                raise MheliError(f"--at {text!r}: psi given twice")
+            out["heading"] = "velocity"
+            continue
         try:
             number = float(value)
         except ValueError:
             raise MheliError(f"--at {text!r}: {key} = {value!r} is not a number") from None
         if not math.isfinite(number):
             raise MheliError(f"--at {text!r}: {key} must be finite, got {value!r}")
-        if keys[key] in out:
+        if keys[key] in out or (keys[key] == "psi" and "heading" in out):
             raise MheliError(f"--at {text!r}: {key} given twice")
         out[keys[key]] = number
     return kind, out
@@ -224,7 +233,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     q.add_argument("file", help="airframe TOML file")
     q.add_argument("--at", default="hover",
                    help="trim: hover[:psi=..], rate:p=..,q=..,r=..[,phi=..,theta=..,psi=..], "
-                        "flight:vx=..,vy=..,vz=..[,psi=..] (NED m/s)  (default hover)")
+                        "flight:vx=..,vy=..,vz=..[,psi=..|psi=velocity] (NED m/s; psi=velocity: nose "
+                        "along the horizontal velocity, default psi=0)  (default hover)")
     q.add_argument("--model", choices=("full", "attitude"), default="full", help="model (default full)")
     q.add_argument("--inputs", choices=("motors", "virtual"), default=None,
                    help="inputs (default: motors for full, virtual for attitude)")

@@ -13,7 +13,10 @@ identical rotors. The unknowns and equations are:
 - hover / steady flight at NED velocity v (:func:`trim_hover`, :func:`trim_flight`): unknowns
   ``(phi, theta, u)`` (6), equations ``v_dot = 0`` and ``Omega_dot = 0`` (6) at ``Omega = 0``; the
   attitude tilts to balance drag (eq. 6), wind and lateral forces of tilted rotors. Position and ``psi``
-  are given (default 0). With zero drag and no wind a flight trim is the hover trim, moving.
+  are given (default ``psi = 0``: the nose points north whatever the velocity; ``heading="velocity"``
+  points it along the horizontal velocity instead, ``psi = atan2(ve, vn)``). Drag is per *body* axis
+  (eq. 6), so the trim attitude and thrust depend on the heading. With zero drag and no wind a flight
+  trim is the hover trim, moving.
 - constant body rate (:func:`trim_rate`, the DOB linearisation point of section 3.2): unknowns ``u``
   (4), equations ``Omega_dot = 0`` (I Omega_dot + Omega x I Omega = tau, eq. 3) and ``vz_dot = 0`` (the
   collective holds altitude at that instant), at a given attitude and body rate. The body keeps rotating
@@ -23,6 +26,13 @@ identical rotors. The unknowns and equations are:
 The square systems are solved by Newton's method with the exact CasADi Jacobian and a backtracking line
 search (least-squares steps where the Jacobian is rank deficient), started from the minimum-norm thrusts
 of the level airframe; steady flight uses continuation in the speed when the direct solve fails.
+
+A trim that cannot exist raises :class:`~mheli_sym.errors.TrimError` naming the limit: not enough
+thrust for the weight ("hover needs 1.70x the thrust available at U = 1"); a command above 1 (the rotor
+that saturates); and, for rate and flight trims, the largest fraction of the requested rate or velocity
+that the rotors can hold (bisection on the fraction) with the rotor that reaches its limit there: full
+command (U = 1) or zero thrust (T = K_T w^2 cannot become negative, so a rotor cannot pull the other
+way: beyond that point no real trim exists and Newton's method cannot converge).
 """
 
 from __future__ import annotations
@@ -35,6 +45,7 @@ import numpy as np
 
 from .allocation import axis_effectiveness
 from .errors import MheliError, TrimError
+from .frames import rotation_ned_to_body
 
 _TOL = 1e-12          # Newton stopping tolerance on the equations [m/s^2, rad/s^2]
 _ACCEPT = 1e-9        # largest accepted trim residual
@@ -287,6 +298,56 @@ def _solve_level(model, pos: np.ndarray, vel: np.ndarray, psi: float, d: np.ndar
     return x, U, its, steps
 
 
+def _solve_rate(model, par: np.ndarray, what: str):
+    """Newton solve of the rate trim equations; (z = u, U, iterations), commands checked."""
+    af = model.airframe
+    eta = par[6:9]
+    tilt = max(np.cos(eta[0]) * np.cos(eta[1]), 1e-3)
+    U0 = _min_norm_commands(model, af.mass * af.gravity / tilt)
+    z0 = np.linalg.lstsq(model.allocation, U0, rcond=None)[0]
+    z, nrm, its = _newton(_rate_function(model), z0, par)
+    if not nrm <= _ACCEPT:
+        raise TrimError(f"{what}: no trim found (Newton residual {nrm:.3g} after {its} iterations); the rotors "
+                        "cannot hold this rotation")
+    U = model.allocation @ z
+    _check_commands(model, U, what)
+    return z, U, its
+
+
+def _limit_text(model, solve, what: str, request: np.ndarray, unit: str, iterations: int = 14) -> str:
+    """Largest fraction s in [0, 1) of ``request`` that ``solve(s)`` (-> U, or TrimError) can hold.
+
+    Bisection on s (``iterations`` halvings, relative precision 2^-iterations); returns a sentence naming
+    the fraction, the request scaled by it and the rotor at its limit there (U = 1 or zero thrust), or
+    "" when even s = 0 fails.
+    """
+    try:
+        U_lo = solve(0.0)
+    except TrimError:
+        return ""
+    lo, hi = 0.0, 1.0
+    for _ in range(iterations):
+        mid = 0.5 * (lo + hi)
+        try:
+            U_mid = solve(mid)
+        except TrimError:
+            hi = mid
+        else:
+            lo, U_lo = mid, U_mid
+    used = ~np.all(model.allocation == 0.0, axis=1)
+    idx = np.flatnonzero(used)
+    i_hi = int(idx[np.argmax(U_lo[idx])])
+    i_lo = int(idx[np.argmin(U_lo[idx])])
+    names, rotors = model.input_names, model.airframe.rotor_names
+    if 1.0 - U_lo[i_hi] <= U_lo[i_lo]:
+        reason = (f"rotor {rotors[i_hi]!r} saturates ({names[i_hi]} = {U_lo[i_hi]:.3f}, full command is 1)")
+    else:
+        reason = (f"rotor {rotors[i_lo]!r} reaches zero thrust ({names[i_lo]} = {U_lo[i_lo]:.3f}; "
+                  "T = K_T w^2 >= 0, a rotor cannot pull the other way)")
+    scaled = ", ".join(f"{lo * v:.3g}" for v in request)
+    return (f". Limit: the rotors hold at most {lo:.3f}x this {what}, ({scaled}) {unit}, where {reason}")
+
+
 def trim_hover(model, *, psi: float = 0.0, position: Any = (0.0, 0.0, 0.0), d: Any = None) -> OperatingPoint:
     """Hover trim: f(x, U, d) = 0 with Omega = 0, v = 0 (eqs. 3-9).
 
@@ -314,32 +375,62 @@ def trim_hover(model, *, psi: float = 0.0, position: Any = (0.0, 0.0, 0.0), d: A
     return _finish(model, "hover", x, U, d, "hover: all of f(x, U, d) is zero", {"iterations": its})
 
 
-def trim_flight(model, *, vn: float = 0.0, ve: float = 0.0, vd: float = 0.0, psi: float = 0.0,
-                position: Any = (0.0, 0.0, 0.0), d: Any = None) -> OperatingPoint:
+def trim_flight(model, *, vn: float = 0.0, ve: float = 0.0, vd: float = 0.0, psi: float | None = None,
+                heading: str = "fixed", position: Any = (0.0, 0.0, 0.0), d: Any = None) -> OperatingPoint:
     """Steady flight at a constant NED velocity (level for vd = 0): drag of eq. (6) balanced by tilt.
 
     Parameters
     ----------
     vn, ve, vd : NED velocity [m/s].
-    psi : heading [rad] (fixed; drag per body axis makes the trim depend on it).
+    psi : heading [rad] with ``heading="fixed"`` (default 0: nose north whatever the velocity). Drag is
+        per body axis (eq. 6, K_Dx may differ from K_Dy), so the trim depends on it.
+    heading : ``"fixed"`` (default: ``psi`` as given, 0 when not given) or ``"velocity"`` (nose along
+        the horizontal velocity, ``psi = atan2(ve, vn)``; needs a horizontal speed, and ``psi`` must
+        not be given).
     position : (3,) NED position at the trim instant [m].
     d : (6,) disturbances (wind in NED [m/s] in the last three).
 
     Returns
     -------
     OperatingPoint with ``kind="flight"``: ``v_dot = 0``, ``Omega = 0``, motors at rest; ``residual`` is
-    the norm of f minus the commanded position rates (x, y, z change at the flight velocity).
+    the norm of f minus the commanded position rates (x, y, z change at the flight velocity);
+    ``info["heading"]`` and ``info["psi"]`` record the heading used.
+
+    Raises
+    ------
+    TrimError
+        The velocity cannot be held; the message gives the largest fraction of it that can and the rotor
+        at its limit there (U = 1, or zero thrust when drag would need the rotors to pull downwards).
+    MheliError
+        Non-finite values, an unknown ``heading``, or ``heading="velocity"`` without horizontal speed.
     """
     vel = np.array([_scalar(vn, "vn"), _scalar(ve, "ve"), _scalar(vd, "vd")])
-    psi = _scalar(psi, "psi")
+    if heading not in ("fixed", "velocity"):
+        raise MheliError(f"heading must be 'fixed' or 'velocity', got {heading!r}")
+    if heading == "velocity":
+        if psi is not None:
+            raise MheliError("give either psi (with heading='fixed') or heading='velocity', not both")
+        if np.hypot(vel[0], vel[1]) <= 1e-9:
+            raise MheliError(f"heading='velocity' needs a horizontal velocity, got (vn, ve) = ({vel[0]:g}, "
+                             f"{vel[1]:g}) m/s; give psi instead")
+        psi = float(np.arctan2(vel[1], vel[0]))
+    psi = 0.0 if psi is None else _scalar(psi, "psi")
     pos = _finite(position, "position", 3)
     d = np.zeros(6) if d is None else _finite(d, "d", 6)
     what = f"flight of {model.airframe.name!r} at v_NED = ({vel[0]:g}, {vel[1]:g}, {vel[2]:g}) m/s"
-    x, U, its, steps = _solve_level(model, pos, vel, psi, d, what)
+    try:
+        x, U, its, steps = _solve_level(model, pos, vel, psi, d, what)
+    except TrimError as exc:
+        def solve(s: float) -> np.ndarray:
+            return _solve_level(model, pos, s * vel, psi, d, what)[1]
+
+        limit = _limit_text(model, solve, "velocity", vel, "m/s")
+        raise TrimError(str(exc) + limit) from None
     return _finish(model, "flight", x, U, d,
                    "steady flight: velocity, attitude, rates and rotor speeds constant; the position "
                    "moves at the flight velocity", {"iterations": its, "continuation_steps": steps,
-                                                     "velocity": vel}, exclude_position=True)
+                                                     "velocity": vel, "heading": heading, "psi": psi},
+                   exclude_position=True)
 
 
 def trim_rate(model, *, p: float = 0.0, q: float = 0.0, r: float = 0.0, phi: float = 0.0,
@@ -373,17 +464,25 @@ def trim_rate(model, *, p: float = 0.0, q: float = 0.0, r: float = 0.0, phi: flo
     af = model.airframe
     what = f"rate trim of {af.name!r} at (p, q, r) = ({omega[0]:g}, {omega[1]:g}, {omega[2]:g}) rad/s"
     _check_thrust_available(model)
-    fn = _rate_function(model)
-    tilt = max(np.cos(eta[0]) * np.cos(eta[1]), 1e-3)
-    U0 = _min_norm_commands(model, af.mass * af.gravity / tilt)
-    z0 = np.linalg.lstsq(model.allocation, U0, rcond=None)[0]
+    up_ned = -(rotation_ned_to_body(*eta).T @ af.axes.T)[2]  # upward NED component of each rotor axis
+    if not np.any(up_ned > 1e-9):
+        raise TrimError(f"{what}: at phi = {eta[0]:g}, theta = {eta[1]:g} rad no rotor thrust points upwards "
+                        "(NED), so no collective can hold vz_dot = 0; choose an attitude with |phi|, |theta| "
+                        "< pi/2")
     par = np.concatenate([pos, vel, eta, omega, d])
-    z, nrm, its = _newton(fn, z0, par)
-    if not nrm <= _ACCEPT:
-        raise TrimError(f"{what}: no trim found (Newton residual {nrm:.3g} after {its} iterations); the rotors "
-                        "cannot hold this rotation")
-    U = model.allocation @ z
-    _check_commands(model, U, what)
+    try:
+        z, U, its = _solve_rate(model, par, what)
+    except TrimError as exc:
+        def solve(s: float) -> np.ndarray:
+            return _solve_rate(model, np.concatenate([pos, vel, eta, s * omega, d]), what)[1]
+
+        i_omega = np.asarray(af.inertia) @ omega
+        needed = np.cross(omega, i_omega) - np.asarray(af.inertia) @ d[0:3]
+        limit = _limit_text(model, solve, "rate", omega, "rad/s")
+        if limit:
+            limit += (f"; at the requested rate the rotors must supply the moment Omega x I Omega - I Delta "
+                      f"= ({needed[0]:.3g}, {needed[1]:.3g}, {needed[2]:.3g}) N m (eq. 3)")
+        raise TrimError(f"{exc}{limit}") from None
     x = np.concatenate([pos, vel, eta, omega, af.motor_gains * U])
     message = ("constant body rate: the rotational subsystem (p, q, r, w) is at equilibrium and the collective "
                "holds vz_dot = 0 at this instant; the attitude keeps changing (eta_dot = R_hat^-1 Omega) and "

@@ -612,3 +612,15 @@ def test_bad_values_only_raise_airframe_error(paper_form, edits):
         make_airframe(**kw)
     except AirframeError as exc:
         assert str(exc)
+
+
+def test_bad_default_value_says_it_comes_from_rotor_default(tmp_path):
+    text = QUAD_X_TEXT.replace("motor_gain = 1150.0", "motor_gain = -5.0")
+    with pytest.raises(AirframeError, match=r"af\.toml: key 'rotors\.motor_gain': rotor 1 of 4 \('front_right'\): "
+                                            r"must be > 0 .*got -5 \(the value comes from \[rotor_default\] motor_gain\)"):
+        load_airframe(write(tmp_path, text))
+    # a value in the rotor's own table does not get the remark
+    rotors = copy.deepcopy(X_ROTORS)
+    rotors[1]["motor_gain"] = -5.0
+    with pytest.raises(AirframeError, match=r"rotor 2 of 4 \('rl'\): must be > 0 \[rad/s per unit command\], got -5$"):
+        make_airframe(**geometry(rotors=rotors))

@@ -139,3 +139,20 @@ def test_console_entry_point_has_no_traceback():
                           capture_output=True, text=True, timeout=120)
     assert proc.returncode == 2
     assert "vx = 'oops' is not a number" in proc.stderr and "Traceback" not in proc.stderr
+
+
+def test_parse_at_heading_and_limits(capsys):
+    assert parse_at("flight:vx=3,vy=4,psi=velocity") == ("flight", {"vn": 3.0, "ve": 4.0, "heading": "velocity"})
+    with pytest.raises(MheliError, match="psi given twice"):
+        parse_at("flight:vx=3,psi=velocity,psi=1")
+    with pytest.raises(MheliError, match="psi = 'velocity' is not a number"):
+        parse_at("rate:p=1,psi=velocity")
+    rc, out, _ = run(capsys, "linearize", PAPER, "--at", "flight:vx=3,vy=4,psi=velocity", "--json")
+    data = json.loads(out)
+    assert rc == 0 and data["x0"][8] == pytest.approx(np.arctan2(4.0, 3.0), abs=1e-15)
+    rc, out, err = run(capsys, "linearize", PAPER, "--at", "rate:p=20,q=20,r=20")
+    assert rc == 2 and out == "" and err.count("\n") == 1
+    assert "the rotors hold at most 0.48" in err and "reaches zero thrust" in err
+    rc, out, err = run(capsys, "linearize", PAPER, "--at", "flight:vz=40")
+    # terminal descent: K_Dz v^2 = m g, v = sqrt(2.0 * 9.81 / 0.092) = 14.60 m/s
+    assert rc == 2 and "(0, 0, 14.6) m/s" in err and "reaches zero thrust" in err

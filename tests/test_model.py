@@ -353,3 +353,25 @@ def test_docstring_examples():
 
     result = doctest.testmod(mheli_sym.model, optionflags=doctest.NORMALIZE_WHITESPACE)
     assert result.attempted >= 7 and result.failed == 0
+
+
+def test_sensitivity_matches_central_differences_of_dynamics_param():
+    """Every physical parameter: model.sensitivity (AD) against central differences of dynamics_param."""
+    af = tilted_airframe()
+    m = UniversalModel(af, rotor_inertia=4e-5)  # all parameters, gyroscopic J_r_i included
+    assert m.selected_parameter_names == m.parameter_names
+    x, U, d = random_state(af.n_rotors, RNG)
+    p0 = np.array(m.parameter_values)
+    sens = np.asarray(m.sensitivity(x, U, d, p0))
+    assert sens.shape == (m.n_states, len(p0))
+    for j, name in enumerate(m.parameter_names):
+        h = 1e-6 * max(abs(p0[j]), 1e-6)
+        pp, pm = p0.copy(), p0.copy()
+        pp[j] += h
+        pm[j] -= h
+        fd = (np.asarray(m.dynamics_param(x, U, d, pp)) - np.asarray(m.dynamics_param(x, U, d, pm))).ravel() / (2 * h)
+        scale = max(np.max(np.abs(fd)), 1e-12)
+        assert np.max(np.abs(sens[:, j] - fd)) <= 1e-6 * scale, name
+    # physics spot check: w_dot = (motor_gain U - w) / tau_m, so d(w2_dot)/d(motor_gain_2) = U2 / tau_m,2
+    i_g = m.parameter_names.index("motor_gain_2")
+    assert sens[13, i_g] == pytest.approx(U[1] / af.rotors[1].motor_time_constant, rel=1e-12)

@@ -173,3 +173,100 @@ def test_random_airframes_hover(af):
     a_fd, b_fd, _ = numpy_jacobian_fd(af, op.x, op.U, op.d)
     for got, ref in ((lin.A, a_fd), (lin.B, b_fd)):
         assert np.max(np.abs(got - ref) / np.maximum(np.abs(ref).max(axis=0), 1.0)) <= 1e-6
+
+
+# ------------------------------------------------------------------------------------------------
+# hand computations (review of issue 2): flight drag balance, the limits of impossible trims, heading
+def _hand_pitch_and_thrust(mass, g, kx, kz, speed):
+    """Level flight north at ``speed`` with psi = 0 (FRD body, NED earth, eq. 6 drag per body axis).
+
+    Body x: -K_Dx (V cos t)^2 - m g sin t = 0; body z: -T + K_Dz (V sin t)^2 + m g cos t = 0.
+    """
+    from scipy.optimize import brentq
+
+    theta = brentq(lambda t: np.sin(t) + kx * speed**2 * np.cos(t) ** 2 / (mass * g), -np.pi / 2 + 1e-9, 0.0)
+    return theta, mass * g * np.cos(theta) + kz * speed**2 * np.sin(theta) ** 2
+
+
+def test_flight_drag_balanced_by_tilt_matches_hand_computation():
+    af = ring_airframe(4, drag=np.array([0.12, 0.2, 0.3]))
+    for speed in (2.0, 7.0, 12.0):
+        op = UniversalModel(af).trim_flight(vn=speed)
+        theta, thrust = _hand_pitch_and_thrust(af.mass, af.gravity, 0.12, 0.3, speed)
+        assert op.x[7] == pytest.approx(theta, abs=1e-10)
+        assert abs(op.x[6]) <= 1e-10 and op.x[8] == 0.0
+        assert total_thrust(af, op.x) == pytest.approx(thrust, rel=1e-10)
+
+
+def test_flight_heading_along_velocity():
+    af = ring_airframe(4, drag=np.array([0.12, 0.2, 0.3]))
+    model = UniversalModel(af)
+    op = model.trim_flight(vn=3.0, ve=4.0, heading="velocity")
+    assert op.x[8] == pytest.approx(np.arctan2(4.0, 3.0), abs=1e-15)
+    assert op.info["heading"] == "velocity" and op.info["psi"] == op.x[8]
+    theta, thrust = _hand_pitch_and_thrust(af.mass, af.gravity, 0.12, 0.3, 5.0)  # nose into the wind: K_Dx
+    assert abs(op.x[6]) <= 1e-10 and op.x[7] == pytest.approx(theta, abs=1e-10)
+    assert total_thrust(af, op.x) == pytest.approx(thrust, rel=1e-10)
+    fixed = model.trim_flight(vn=3.0, ve=4.0)  # default: psi = 0, the east component needs a roll
+    assert fixed.x[8] == 0.0 and fixed.info["heading"] == "fixed" and fixed.x[6] > 1e-3
+    assert np.max(np.abs(numpy_dynamics(af, fixed.x, fixed.U, fixed.d)[3:])) <= 1e-9
+    with pytest.raises(MheliError, match="heading must be 'fixed' or 'velocity', got 'north'"):
+        model.trim_flight(vn=3.0, heading="north")
+    with pytest.raises(MheliError, match="not both"):
+        model.trim_flight(vn=3.0, psi=0.2, heading="velocity")
+    with pytest.raises(MheliError, match="heading='velocity' needs a horizontal velocity"):
+        model.trim_flight(vd=2.0, heading="velocity")
+
+
+def _limit_fraction(message: str) -> float:
+    import re
+
+    match = re.search(r"the rotors hold at most (\d+\.\d+)x this", message)
+    assert match, message
+    return float(match.group(1))
+
+
+def test_rate_trim_beyond_the_rotors_names_the_limit():
+    # X quad, Ixx = Iyy = 0.02, Izz = 0.04, p = q = r = w: Omega x I Omega = (0.02 w^2, -0.02 w^2, 0) N m.
+    # The 4 thrusts are fixed by the 4 equations (N = 4): rotor1 (front right, e_2 = -1, e_3 = +1) carries
+    # T1 = m g / 4 - (|Mx| + |My|) / (4 d), d = 0.25 cos 45 deg; it reaches zero at (s w)^2 = m g d / 0.04.
+    af = ring_airframe(4)
+    model = UniversalModel(af)
+    d = 0.25 * np.cos(np.pi / 4)
+    rate_at_zero = np.sqrt(af.mass * af.gravity * d / 0.04)
+    with pytest.raises(TrimError, match=r"rate trim .* rotor 'rotor1' reaches zero thrust") as exc:
+        model.trim_rate(p=20.0, q=20.0, r=20.0)
+    assert _limit_fraction(str(exc.value)) == pytest.approx(rate_at_zero / 20.0, abs=1.5e-3)
+    assert "Omega x I Omega - I Delta = (8, -8, 0) N m" in str(exc.value)
+    ok = model.trim_rate(p=0.99 * rate_at_zero, q=0.99 * rate_at_zero, r=0.99 * rate_at_zero)
+    assert ok.residual_rotational <= 1e-9 and ok.U[0] < 0.15
+    # saturation instead: a heavy quad near full command at hover; rotor3 (e_2 = +1, e_3 = -1) carries
+    # T3 = m g / 4 + (|Mx| + |My|) / (4 d) and reaches K_T gain^2 at (s w)^2 = (T_max - m g / 4) 4 d / 0.04
+    heavy_af = ring_airframe(4, mass=3.6)
+    t_max = heavy_af.rotors[0].thrust_coefficient * heavy_af.rotors[0].motor_gain ** 2
+    rate_at_full = np.sqrt((t_max - heavy_af.mass * heavy_af.gravity / 4) * 4 * d / 0.04)
+    with pytest.raises(TrimError, match=r"Limit: the rotors hold at most 0\.\d+x this rate.*rotor 'rotor3' "
+                                        r"saturates \(U3 = 1\.000") as exc:
+        UniversalModel(heavy_af).trim_rate(p=20.0, q=20.0, r=20.0)
+    assert _limit_fraction(str(exc.value)) == pytest.approx(rate_at_full / 20.0, abs=1.5e-3)
+
+
+def test_rate_trim_upside_down_is_a_clear_error():
+    model = UniversalModel(ring_airframe(4))
+    with pytest.raises(TrimError, match=r"at phi = 3, theta = 0 rad no rotor thrust points upwards"):
+        model.trim_rate(p=2.0, phi=3.0)
+
+
+def test_flight_limits_descent_and_saturation():
+    af = ring_airframe(4, drag=np.array([0.1, 0.1, 0.2]))
+    model = UniversalModel(af)
+    terminal = np.sqrt(af.mass * af.gravity / 0.2)  # K_Dz v^2 = m g: the rotors would have to pull down
+    with pytest.raises(TrimError, match=r"reaches zero thrust") as exc:
+        model.trim_flight(vd=40.0)
+    assert _limit_fraction(str(exc.value)) * 40.0 == pytest.approx(terminal, abs=0.04)
+    with pytest.raises(TrimError, match=r"saturates.*Limit: .*saturates") as exc:
+        model.trim_flight(vn=60.0)
+    v_max = _limit_fraction(str(exc.value)) * 60.0
+    assert model.trim_flight(vn=v_max - 0.05).residual <= 1e-9
+    with pytest.raises(TrimError):
+        model.trim_flight(vn=v_max + 0.05)
