@@ -23,15 +23,17 @@ which maps the unit circle onto the imaginary axis and preserves the norm (``w_d
 
 Implementation notes. The state is scaled by LAPACK ``dgebal`` (powers of two) first. The lower
 bound of step 1 of [1] evaluates ``G`` at 0 and at the moduli and imaginary parts of all poles
-(vectorised through the eigen-decomposition of ``A`` when its eigenvector matrix has 1-norm condition
-number < 1e8, else by linear solves). Between Hamiltonian eigenvalue problems the peak is polished
-locally (a three-point parabola; above 40 states a safeguarded secant iteration on
-``d sigma_max / dw`` with the derivative ``Re(u^H dG/dw v)``), which only raises the lower bound: the
-stopping test remains the absence of imaginary-axis eigenvalues of ``H((1 + 2 tol) lower)``, so the
-result is certified by the Hamiltonian test whatever the polishing does. Imaginary eigenvalues are
-detected with a loose relative threshold (1e-6); spurious ones only cost midpoint evaluations, and the
-iteration also stops when no midpoint exceeds the level (in exact arithmetic one does when the level is
-below the norm, [2]).
+(vectorised through the eigen-decomposition of ``A`` when its eigenvector matrix has an estimated
+1-norm condition number < 1e8, else by batched linear solves), each point with a three-point parabola
+around it; the midpoints of step 4 are polished the same way (above 40 states by a safeguarded secant
+iteration on ``d sigma_max / dw`` with the derivative ``Re(u^H dG/dw v)`` instead). Polishing only
+raises the lower bound: the stopping test remains the absence of imaginary-axis eigenvalues of
+``H((1 + 2 tol) lower)``, so the result is certified by the Hamiltonian test whatever the polishing
+does. Imaginary eigenvalues are detected with a loose relative threshold (1e-6); spurious ones only
+cost midpoint evaluations, and the iteration also stops when no midpoint exceeds the level (in exact
+arithmetic one does when the level is below the norm, [2]). The iteration itself lives in
+:mod:`synthesis._levelset`, written for low per-call overhead (direct LAPACK calls, closed-form
+``sigma_max`` for ``min(p, m) <= 2``): on small systems the cost is call overhead, not arithmetic.
 """
 
 from __future__ import annotations
@@ -44,6 +46,9 @@ import control
 import numpy as np
 import scipy.linalg as sla
 
+from ._levelset import eig_real as _eig_real
+from ._levelset import hamiltonian_factory as _hamiltonian_factory
+from ._levelset import level_set as _hinf_level_set
 from .errors import SynthesisError
 
 __all__ = [
@@ -57,7 +62,6 @@ __all__ = [
     "is_stable",
 ]
 
-_MAX_ITERATIONS = 100
 
 
 @dataclass(frozen=True)
@@ -138,6 +142,11 @@ def as_statespace(sys: Any, name: str = "sys") -> control.StateSpace:
     SynthesisError
         If ``sys`` is not an LTI system or has non-finite matrices.
     """
+    return _validated(sys, name)[0]
+
+
+def _validated(sys: Any, name: str) -> tuple[control.StateSpace, list[np.ndarray]]:
+    """:func:`as_statespace` and the float arrays ``[A, B, C, D]`` (not copies)."""
     if isinstance(sys, control.StateSpace):
         out = sys
     elif isinstance(sys, control.TransferFunction):
@@ -152,11 +161,15 @@ def as_statespace(sys: Any, name: str = "sys") -> control.StateSpace:
         raise SynthesisError(
             f"{name} must be a control.StateSpace or control.TransferFunction, got {type(sys).__name__}"
         )
-    for key in ("A", "B", "C", "D"):
-        mat = np.asarray(getattr(out, key), dtype=float)
-        if not np.all(np.isfinite(mat)):
-            raise SynthesisError(f"{name}.{key} has non-finite entries (nan or inf)")
-    return out
+    mats = [np.asarray(out.A, dtype=float), np.asarray(out.B, dtype=float),
+            np.asarray(out.C, dtype=float), np.asarray(out.D, dtype=float)]
+    # fast path: the sum of finite entries is finite unless it overflows (then check entry-wise)
+    if not math.isfinite(float(mats[0].sum()) + float(mats[1].sum()) + float(mats[2].sum())
+                         + float(mats[3].sum())):
+        for key, mat in zip("ABCD", mats, strict=True):
+            if not np.all(np.isfinite(mat)):
+                raise SynthesisError(f"{name}.{key} has non-finite entries (nan or inf)")
+    return out, mats
 
 
 def ss_data(sys: Any, name: str = "sys") -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, float]:
@@ -164,8 +177,8 @@ def ss_data(sys: Any, name: str = "sys") -> tuple[np.ndarray, np.ndarray, np.nda
 
     An unspecified discrete sample time (``dt=True``) is returned as 1.0.
     """
-    s = as_statespace(sys, name)
-    A, B, C, D = (np.array(getattr(s, k), dtype=float, ndmin=2) for k in ("A", "B", "C", "D"))
+    s, mats = _validated(sys, name)
+    A, B, C, D = (np.array(mat, ndmin=2) for mat in mats)
     n = A.shape[0]
     A = A.reshape(n, n)
     B = B.reshape(n, D.shape[1])
@@ -193,11 +206,23 @@ def _balance(A: np.ndarray, B: np.ndarray, C: np.ndarray) -> tuple[np.ndarray, n
     n = A.shape[0]
     if n == 0:
         return A, B, C
-    _, _lo, _hi, scale, info = sla.lapack.dgebal(A, scale=1, permute=0)
+    Ab, _lo, _hi, scale, info = sla.lapack.dgebal(A, scale=1, permute=0)
     if info != 0:  # pragma: no cover - dgebal only fails on invalid arguments
         _, (scale, _perm) = sla.matrix_balance(A, permute=False, separate=True)
-    # scale x -> T x with T = diag(scale): A -> T^-1 A T, B -> T^-1 B, C -> C T
-    return (A * scale[None, :]) / scale[:, None], B / scale[:, None], C * scale[None, :]
+        Ab = (A * scale[None, :]) / scale[:, None]
+    # scale x -> T x with T = diag(scale): A -> T^-1 A T (dgebal's output), B -> T^-1 B, C -> C T
+    return Ab, B / scale[:, None], C * scale
+
+
+def _hinf_data(sys: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, float]:
+    """:func:`ss_data` without the defensive copies (hinfnorm never writes into the matrices)."""
+    s, (A, B, C, D) = _validated(sys, "sys")
+    if A.ndim != 2 or B.ndim != 2 or C.ndim != 2 or D.ndim != 2:  # pragma: no cover - old python-control
+        return ss_data(s)
+    dt = s.dt
+    if dt is None or dt is False or dt == 0:
+        return A, B, C, D, 0.0
+    return A, B, C, D, 1.0 if dt is True else float(dt)
 
 
 def _to_continuous(A, B, C, D):
@@ -218,251 +243,9 @@ def _to_continuous(A, B, C, D):
     return Ac, Bc, Cc, Dc
 
 
-class _Response:
-    """Largest singular value of ``G(j w) = C (j w I - A)^-1 B + D`` at many frequencies.
-
-    Uses the eigen-decomposition ``A = V diag(lam) V^-1`` (vectorised over frequencies) when ``V`` is
-    well conditioned, otherwise a linear solve per frequency. :meth:`exact` always uses a solve.
-    """
-
-    def __init__(self, A, B, C, D, lam, V):
-        self.A, self.B, self.C, self.D = A, B, C, D
-        self.n = A.shape[0]
-        self.lam = lam
-        self.modal = False
-        if V is not None:
-            try:
-                Vinv = np.linalg.inv(V)
-            except np.linalg.LinAlgError:
-                Vinv = None
-            if Vinv is not None and np.linalg.norm(V, 1) * np.linalg.norm(Vinv, 1) < 1e8:
-                self.modal = True
-                self.CV = C @ V
-                self.VB = Vinv @ B
-        self.vector = min(D.shape) == 1
-        self.eye = np.eye(self.n)
-
-    def many(self, w: np.ndarray) -> np.ndarray:
-        """``sigma_max(G(j w_k))`` for each ``w_k`` (modal when possible)."""
-        w = np.asarray(w, dtype=float)
-        if not self.modal:
-            return np.array([self.exact(float(wi)) for wi in w])
-        R = 1.0 / (1j * w[:, None] - self.lam[None, :])
-        G = (self.CV[None, :, :] * R[:, None, :]) @ self.VB + self.D
-        if self.vector:
-            return np.sqrt(np.sum(G.real**2 + G.imag**2, axis=(1, 2)))
-        return np.linalg.svd(G, compute_uv=False)[:, 0]
-
-    def slope(self, w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """``sigma_max`` and its derivative ``Re(u^H dG/dw v)`` at ``w`` (modal form only)."""
-        R = 1.0 / (1j * w[:, None] - self.lam[None, :])
-        CR = self.CV[None, :, :] * R[:, None, :]
-        G = CR @ self.VB + self.D
-        Gw = (CR * (-1j * R)[:, None, :]) @ self.VB  # dG/dw = -j C (jwI - A)^-2 B
-        U, S, Vh = np.linalg.svd(G)
-        u, v = U[:, :, 0], Vh[:, 0, :]
-        d = np.einsum("kp,kpm,km->k", u.conj(), Gw, v.conj()).real
-        return S[:, 0], d
-
-    def exact(self, w: float) -> float:
-        """``sigma_max(G(j w))`` by a linear solve (``sigma_max(D)`` at infinity)."""
-        if math.isinf(w):
-            return float(np.linalg.norm(self.D, 2))
-        G = self.C @ np.linalg.solve(1j * w * self.eye - self.A, self.B) + self.D
-        if self.vector:
-            return float(np.sqrt(np.sum(G.real**2 + G.imag**2)))
-        return float(np.linalg.svd(G, compute_uv=False)[0])
-
-
-def _local_peaks(resp: _Response, w0: np.ndarray, width: np.ndarray, steps: int = 12) -> tuple[float, float]:
-    """Safeguarded secant iteration on ``d sigma_max / dw = 0`` from several starts at once.
-
-    Only accelerates the level-set iteration (which certifies the result): returns the best
-    ``(w, sigma_max)`` seen, so it never makes the lower bound worse.
-    """
-    w = np.maximum(np.asarray(w0, dtype=float), 0.0)
-    g, d = resp.slope(w)
-    k = int(np.argmax(g))
-    best_w, best_g = float(w[k]), float(g[k])
-    h = np.maximum(width, 1e-12 * np.maximum(w, 1.0))
-    keep = np.abs(d) * h > 1e-10 * g  # starts that are not yet stationary (e.g. a peak at w = 0)
-    if not np.any(keep):
-        return best_w, best_g
-    w, d, h = w[keep], d[keep], h[keep]
-    w_prev, d_prev = w, d
-    w = np.maximum(w + np.sign(d) * 0.1 * h, 0.0)
-    for _ in range(steps):
-        g, d = resp.slope(w)
-        k = int(np.argmax(g))
-        if g[k] > best_g:
-            best_w, best_g = float(w[k]), float(g[k])
-        dw = w - w_prev
-        dd = d - d_prev
-        with np.errstate(divide="ignore", invalid="ignore"):
-            step = np.where(dd * dw < 0, -d * dw / dd, np.sign(d) * 2.0 * np.abs(dw))
-        step = np.clip(np.nan_to_num(step), -4.0 * h, 4.0 * h)
-        w_prev, d_prev = w, d
-        w = np.maximum(w + step, 0.0)
-        # the value error is quadratic in the frequency error: (1e-6 * width)^2 is below tol
-        if np.all(np.abs(step) <= 1e-6 * h):
-            break
-    return best_w, best_g
-
-
-def _parabola(resp: _Response, w0: float, g0: float, h: float) -> float:
-    """Vertex of the parabola through ``sigma_max`` at ``w0 - h, w0, w0 + h`` if it is a better point.
-
-    One vectorised evaluation; only accelerates the level-set iteration (never lowers the bound).
-    """
-    if not (h > 0 and math.isfinite(h)) or w0 - h < 0:
-        return w0
-    gl, gv, gr = resp.many(np.array([w0 - h, w0 + 0.0, w0 + h]))
-    curv = gl - 2.0 * gv + gr
-    cands = [(g0, w0), (gl, w0 - h), (gr, w0 + h)]
-    if curv < 0:
-        wv = w0 + 0.5 * h * (gl - gr) / curv
-        if abs(wv - w0) <= 2.0 * h:
-            cands.append((float(resp.many(np.array([wv]))[0]), wv))
-    return max(cands)[1]
-
-
-def _hamiltonian_factory(A, B, C, D):
-    """Return ``H(gamma)`` of eq. (3) of [1] (``gamma > sigma_max(D)``) with gamma-independent parts
-    precomputed through the SVD ``D = U diag(s) W'``::
-
-        R^-1 = W diag(1/(s^2 - gamma^2)) W',  S^-1 = U diag(1/(s^2 - gamma^2)) U'.
-    """
-    n = A.shape[0]
-    p, m = D.shape
-    H = np.empty((2 * n, 2 * n))
-    if not np.any(D):
-        BBt, CtC = B @ B.T, C.T @ C
-
-        def ham(gamma: float) -> np.ndarray:
-            H[:n, :n] = A
-            H[:n, n:] = BBt / gamma
-            H[n:, :n] = CtC / (-gamma)
-            H[n:, n:] = -A.T
-            return H
-
-        return ham
-    U, sv, Wt = np.linalg.svd(D)
-    s_m = np.zeros(m)
-    s_m[: len(sv)] = sv
-    s_p = np.zeros(p)
-    s_p[: len(sv)] = sv
-    Bw = B @ Wt.T  # B W
-    SC = (U.T @ C)  # U' C
-    DtC_w = s_m[:, None] * np.vstack([SC[: len(sv)], np.zeros((m - len(sv), n))]) if m > len(sv) else (
-        s_m[:, None] * SC[:m]
-    )  # W' D' C = diag(s) U' C (first m rows)
-
-    def ham(gamma: float) -> np.ndarray:
-        r = 1.0 / (s_m**2 - gamma**2)
-        q = 1.0 / (s_p**2 - gamma**2)
-        Br = Bw * r[None, :]
-        H11 = A - Br @ DtC_w
-        H[:n, :n] = H11
-        H[:n, n:] = -gamma * (Br @ Bw.T)
-        H[n:, :n] = gamma * ((SC.T * q[None, :]) @ SC)
-        H[n:, n:] = -H11.T
-        return H
-
-    return ham
-
-
 def _hamiltonian(A, B, C, D, gamma: float) -> np.ndarray:
-    """Hamiltonian ``H(gamma)`` of eq. (3) of [1] (``gamma > sigma_max(D)``)."""
+    """Hamiltonian ``H(gamma)`` of eq. (3) of [1] (``gamma > sigma_max(D)``), shape (2n, 2n)."""
     return _hamiltonian_factory(A, B, C, D)(gamma).copy()
-
-
-def _imag_axis_frequencies(H: np.ndarray, scale: float | None = None) -> np.ndarray:
-    """Sorted non-negative frequencies ``w`` of eigenvalues ``j w`` of ``H`` (numerically on the axis).
-
-    An eigenvalue counts as imaginary when ``|Re lambda| < 1e-6 * max(|lambda|, 1e-6 ||H||)``;
-    the threshold is deliberately loose (spurious frequencies only add midpoint evaluations, while a
-    missed crossing would stop the iteration early).
-    """
-    if scale is None:
-        scale = float(np.abs(H).sum(axis=0).max())
-    ev = np.linalg.eigvals(H)
-    tol = 1e-6 * np.maximum(np.abs(ev), 1e-6 * scale)
-    return np.unique(np.abs(ev.imag[np.abs(ev.real) < tol]))
-
-
-# refine peaks locally (cheap vectorised evaluations) when the Hamiltonian is large enough that
-# saving one of its eigenvalue problems pays for the evaluations
-_REFINE_MIN_STATES = 40
-_REFINE_STARTS = 2
-
-
-def _hinf_level_set(A, B, C, D, tol: float, lam, V) -> tuple[float, float, float, float, int]:
-    """Bruinsma-Steinbuch iteration on a continuous-time system without imaginary-axis poles.
-
-    Returns ``(value, peak_frequency, lower, upper, iterations)``: ``value = lower`` is attained at
-    ``peak_frequency`` and ``lower <= norm <= upper <= (1 + 2 tol) lower``.
-    """
-    n = A.shape[0]
-    resp = _Response(A, B, C, D, lam, V)
-    refine = n >= _REFINE_MIN_STATES and resp.modal
-    sig_d = float(np.linalg.norm(D, 2)) if D.size else 0.0
-    # Step 1 of [1]: initial lower bound from sigma_max(D), G(0) and the pole frequencies
-    cands = np.unique(np.concatenate([[0.0], np.abs(lam), np.abs(lam.imag)]))
-    g = resp.many(cands)
-    if refine:
-        top = np.argsort(g)[::-1][:_REFINE_STARTS]
-        w0 = cands[top]
-        # local resonance width: real part of the pole nearest to each start
-        near = np.argmin(np.abs(np.abs(lam)[None, :] - w0[:, None]), axis=1)
-        w_peak, _ = _local_peaks(resp, w0, np.abs(lam[near].real))
-    else:
-        k = int(np.argmax(g))
-        w_peak = float(cands[k])
-        if w_peak > 0:
-            near = lam[int(np.argmin(np.abs(np.abs(lam) - w_peak)))]
-            w_peak = _parabola(resp, w_peak, float(g[k]), 0.5 * abs(near.real))
-    gamma_lb = resp.exact(w_peak)
-    if sig_d >= gamma_lb:
-        gamma_lb, w_peak = sig_d, math.inf
-    if gamma_lb == 0.0:  # G == 0
-        return 0.0, 0.0, 0.0, 0.0, 0
-    ham = _hamiltonian_factory(A, B, C, D)
-    scale = None
-    iterations = 0
-    while iterations < _MAX_ITERATIONS:
-        gamma = (1.0 + 2.0 * tol) * gamma_lb  # Step 2 of [1]
-        iterations += 1
-        H = ham(gamma)
-        if scale is None:  # ||H||_1 at the first level (changes little with gamma)
-            scale = float(np.abs(H).sum(axis=0).max())
-        w = _imag_axis_frequencies(H, scale)
-        if w.size == 0:  # Step 3: no imaginary eigenvalue -> gamma is an upper bound
-            return gamma_lb, w_peak, gamma_lb, gamma, iterations
-        # Step 4: midpoints of consecutive crossings, eq. (9) ([2]: the set {sigma_max > gamma} is a
-        # union of such intervals)
-        mids = w if w.size == 1 else 0.5 * (w[:-1] + w[1:])
-        gm = resp.many(mids)
-        k = int(np.argmax(gm))
-        wk = float(mids[k])
-        if w.size > 1 and gm[k] > gamma:  # progress: polish the new peak locally
-            if refine:
-                wk, _ = _local_peaks(resp, np.array([wk]), np.array([0.25 * (w[k + 1] - w[k])]))
-            else:
-                wk = _parabola(resp, wk, float(gm[k]), 0.25 * (w[k + 1] - w[k]))
-        gk = resp.exact(wk)
-        if gk > gamma_lb:
-            improved = gk > gamma
-            gamma_lb, w_peak = gk, wk
-        else:
-            improved = False
-        if not improved:
-            # no midpoint exceeds the level: in exact arithmetic some midpoint does when gamma < norm,
-            # so the crossings found are numerical near-axis pairs around the peak: gamma is an upper bound
-            return gamma_lb, w_peak, gamma_lb, gamma, iterations
-    raise SynthesisError(  # pragma: no cover - quadratic convergence makes this practically unreachable
-        f"hinfnorm: level-set iteration did not converge in {_MAX_ITERATIONS} iterations "
-        f"(lower bound {gamma_lb}); try a larger tol"
-    )
 
 
 def hinfnorm(sys: Any, *, tol: float = 1e-10, linf: bool = False) -> NormResult:
@@ -504,7 +287,7 @@ def hinfnorm(sys: Any, *, tol: float = 1e-10, linf: bool = False) -> NormResult:
     """
     if not (isinstance(tol, (int, float)) and 0 < tol <= 0.1):
         raise SynthesisError(f"tol must be a number in (0, 0.1], got {tol!r}")
-    A, B, C, D, dt = ss_data(sys)
+    A, B, C, D, dt = _hinf_data(sys)
     n = A.shape[0]
     kind = "linf" if linf else "hinf"
     if n == 0 or B.size == 0 or C.size == 0:
@@ -526,8 +309,9 @@ def hinfnorm(sys: Any, *, tol: float = 1e-10, linf: bool = False) -> NormResult:
             )
         A, B, C, D = _to_continuous(A, B, C, D)
     A, B, C = _balance(A, B, C)
-    lam, V = np.linalg.eig(A)
-    if dt == 0:
+    lam, V = _eig_real(A, vectors=True)
+    # fast path: every pole strictly in the left half plane (the common, stable case)
+    if dt == 0 and not bool((lam.real < -1e-12 * np.maximum(1.0, np.abs(lam))).all()):
         on_axis = np.abs(lam.real) <= 1e-12 * np.maximum(1.0, np.abs(lam))
         if np.any(on_axis):
             raise SynthesisError(

@@ -178,7 +178,8 @@ def test_discrete_against_dense_sweep():
 def test_against_ab13dd_random_mimo():
     pytest.importorskip("slycot")
     rng = np.random.default_rng(2024)
-    worst = 0.0
+    np.random.seed(2024)  # noqa: NPY002 - control.rss draws from numpy's global generator
+    worst, wrong_refs = 0.0, 0
     for k in range(60):
         n = int(rng.integers(1, 25))
         p, m = int(rng.integers(1, 5)), int(rng.integers(1, 5))
@@ -188,9 +189,17 @@ def test_against_ab13dd_random_mimo():
         else:
             sys = modal_system(rng, max(n, 2), p, m, feedthrough=k % 2 == 0)
         ref, _ = control.linfnorm(sys, tol=1e-12)
-        got = hinfnorm(sys).value
-        worst = max(worst, abs(got - ref) / ref)
+        res = hinfnorm(sys)
+        attained = float(np.linalg.svd(np.atleast_2d(sys(1j * res.peak_frequency)), compute_uv=False)[0])
+        if attained > ref * (1 + 1e-9):
+            # AB13DD at tol=1e-12 occasionally returns a value below a singular value that python-control's
+            # own evaluation shows is attained (e.g. case 45 of this seed: 1.2350 vs 1.3242 attained at
+            # 6.11 rad/s); then its tol=1e-10 result is the reference
+            wrong_refs += 1
+            ref, _ = control.linfnorm(sys, tol=1e-10)
+        worst = max(worst, abs(res.value - ref) / ref)
     assert worst < 1e-6
+    assert wrong_refs <= 2
 
 
 @pytest.mark.slycot

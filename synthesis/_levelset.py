@@ -1,0 +1,440 @@
+"""Level-set (Bruinsma-Steinbuch / Boyd-Balakrishnan) iteration behind :func:`synthesis.norms.hinfnorm`.
+
+Equation numbers refer to
+
+[1] N. A. Bruinsma and M. Steinbuch, "A fast algorithm to compute the H-infinity norm of a transfer
+    function matrix", Systems & Control Letters 14(4), 287-293, 1990;
+[2] S. Boyd and V. Balakrishnan, Systems & Control Letters 15(1), 1-7, 1990.
+
+Everything here works on a continuous-time ``(A, B, C, D)`` without imaginary-axis poles (the public
+wrapper checks the input, maps discrete systems and balances the state). The module is written for
+low per-call overhead, because on small systems (n < 20) the cost of a norm is dominated by Python and
+NumPy call overhead rather than by floating-point work:
+
+* LAPACK is called directly (``dgeev``, ``zgesv``, ``zgesdd``, ``zgetrf``/``zgecon``) instead of through
+  ``numpy.linalg``, whose per-call overhead (type dispatch, error state) is 10-40 us;
+* ``sigma_max`` over many frequencies uses closed forms of the Gram matrix for ``min(p, m) <= 2``
+  (vector norm; largest eigenvalue of a 2 x 2 Hermitian matrix) instead of a batched SVD;
+* the lower bound of step 1 of [1] and the midpoints of step 4 are polished by a three-point parabola
+  evaluated together with the points themselves (one vectorised evaluation per iteration).
+
+The result is certified exactly as before: ``value`` is a singular value actually attained (evaluated
+by a linear solve and an SVD at ``peak_frequency``), and the iteration stops when ``H((1 + 2 tol)
+value)`` has no imaginary-axis eigenvalue (Theorem 1 of [1]).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import scipy.linalg as sla
+
+from .errors import SynthesisError
+
+_lp = sla.lapack
+_dgeev, _zgesv, _zgesdd = _lp.dgeev, _lp.zgesv, _lp.zgesdd
+_zgetrf, _zgetrs, _zgecon, _zgeev = _lp.zgetrf, _lp.zgetrs, _lp.zgecon, _lp.zgeev
+
+MAX_ITERATIONS = 100
+# refine peaks by a secant iteration on d sigma_max / dw when the Hamiltonian is large enough that
+# saving one of its eigenvalue problems pays for the evaluations
+REFINE_MIN_STATES = 40
+_REFINE_STARTS = 2
+# modal (eigenvector) evaluation of G is used when cond_1(V) is below this (estimated by zgecon)
+_MODAL_COND = 1e8
+_ZGEEV_MAX = 10
+# Hamiltonians up to this order have their eigenvalues screened in plain Python (cheaper than NumPy calls)
+_SCREEN_PY_MAX = 48
+
+
+def eig_real(A: np.ndarray, vectors: bool) -> tuple[np.ndarray, np.ndarray | None]:
+    """Eigenvalues (complex, shape (n,)) and, if ``vectors``, unit-norm complex right eigenvectors of A.
+
+    LAPACK called directly: ``zgeev`` on small matrices (n <= 10, where unpacking real eigenvectors
+    costs more than the complex arithmetic), else ``dgeev`` with the real-packed eigenvectors of
+    complex-conjugate pairs unpacked (column j + i column j+1, and its conjugate).
+    """
+    n = A.shape[0]
+    if vectors and n <= _ZGEEV_MAX:
+        lam, _, V, info = _zgeev(A.astype(complex), compute_vl=0)
+        if info == 0:
+            return lam, V
+    wr, wi, _, vr, info = _dgeev(A, compute_vl=0, compute_vr=1 if vectors else 0)
+    if info != 0:
+        raise SynthesisError(f"hinfnorm: the eigenvalue problem of a {n} x {n} matrix did not converge "
+                             f"(LAPACK dgeev info={info}); the system matrices are badly scaled")
+    lam = wr + 1j * wi
+    if not vectors:
+        return lam, None
+    V = vr.astype(complex)
+    pos = np.flatnonzero(wi > 0)
+    if pos.size:
+        re, im = vr[:, pos], vr[:, pos + 1]
+        V[:, pos] = re + 1j * im
+        V[:, pos + 1] = re - 1j * im
+    return lam, V
+
+
+def _smax(G: np.ndarray) -> float:
+    """Largest singular value of one (real or complex) matrix; 0 for an empty one.
+
+    ``min(p, m) == 1``: the vector 2-norm; ``min(p, m) == 2``: the largest eigenvalue of the 2 x 2
+    Gram matrix ``[[a, b], [b*, d]]``, ``(a + d) / 2 + sqrt(((a - d) / 2)^2 + |b|^2)`` (a sum of
+    non-negative terms, so relatively accurate like the SVD); otherwise LAPACK ``gesdd``.
+    """
+    p, m = G.shape
+    if p == 0 or m == 0:
+        return 0.0
+    if p == 1 or m == 1:
+        return math.sqrt(np.vdot(G, G).real)
+    if p == 2 or m == 2:
+        X = G if m == 2 else G.T
+        Gm = (X.conj().T @ X).tolist()
+        a, d, b = Gm[0][0].real, Gm[1][1].real, Gm[0][1]
+        h = 0.5 * (a - d)
+        return math.sqrt(0.5 * (a + d) + math.sqrt(h * h + b.real * b.real + b.imag * b.imag))
+    gesdd = _zgesdd if np.iscomplexobj(G) else _lp.dgesdd
+    _, s, _, info = gesdd(G, compute_uv=0)
+    if info != 0:  # pragma: no cover - gesdd convergence failure
+        s = np.linalg.svd(G, compute_uv=False)
+    return float(s[0])
+
+
+def _smax_stack(G: np.ndarray) -> np.ndarray:
+    """Largest singular value of each ``G[i]`` (shape (K, p, m)), shape (K,); formulas of :func:`_smax`."""
+    K, p, m = G.shape
+    if p == 1 or m == 1:
+        Y = G.reshape(K, p * m)
+        return np.sqrt((Y * Y.conj()).real.sum(axis=1))
+    if p == 2 or m == 2:
+        X = G if m == 2 else np.swapaxes(G, 1, 2)
+        Gm = np.swapaxes(X.conj(), 1, 2) @ X
+        a, d, b = Gm[:, 0, 0].real, Gm[:, 1, 1].real, Gm[:, 0, 1]
+        h = 0.5 * (a - d)
+        return np.sqrt(0.5 * (a + d) + np.sqrt(h * h + (b * b.conj()).real))
+    X = G if m <= p else np.swapaxes(G, 1, 2)
+    Gm = np.swapaxes(X.conj(), 1, 2) @ X  # Gram matrix, (K, k, k) with k = min(p, m)
+    if min(p, m) == 3:
+        return np.sqrt(_lmax3(Gm))
+    return np.sqrt(np.maximum(np.linalg.eigvalsh(Gm)[:, -1], 0.0))
+
+
+def _lmax3(M: np.ndarray) -> np.ndarray:
+    """Largest eigenvalue of each Hermitian positive semidefinite 3 x 3 ``M[i]`` (trigonometric form).
+
+    With ``q = tr(M)/3``, ``p = ||M - q I||_F / sqrt(6)`` and ``r = det(M - q I) / (2 p^3)``:
+    ``lambda_max = q + 2 p cos(arccos(r) / 3)`` (Smith 1961; both terms non-negative). Used only to
+    choose frequencies, never for a returned value.
+    """
+    a, b, c = M[:, 0, 0].real, M[:, 1, 1].real, M[:, 2, 2].real
+    d, e, f = M[:, 0, 1], M[:, 1, 2], M[:, 0, 2]
+    q = (a + b + c) * (1.0 / 3.0)
+    a, b, c = a - q, b - q, c - q
+    dd, ee, ff = (d * d.conj()).real, (e * e.conj()).real, (f * f.conj()).real
+    p2 = (a * a + b * b + c * c + 2.0 * (dd + ee + ff)) * (1.0 / 6.0)
+    det = a * b * c + 2.0 * (d * e * f.conj()).real - a * ee - b * ff - c * dd
+    p = np.sqrt(p2)
+    # |det| <= 2 p^3 in exact arithmetic; p = 0 (a multiple of I) gives r = 0 and lambda_max = q
+    r = np.minimum(np.maximum(0.5 * det / (p2 * p + 1e-300), -1.0), 1.0)
+    return q + 2.0 * p * np.cos(np.arccos(r) * (1.0 / 3.0))
+
+
+class Response:
+    """Largest singular value of ``G(j w) = C (j w I - A)^-1 B + D`` at many frequencies.
+
+    Uses the eigen-decomposition ``A = V diag(lam) V^-1`` (vectorised over frequencies) when ``V`` is
+    well conditioned (``cond_1(V) < 1e8``, estimated by LAPACK ``zgecon``), otherwise batched linear
+    solves. :meth:`exact` always uses a linear solve (LAPACK ``zgesv``).
+    """
+
+    def __init__(self, A, B, C, D, lam, V):
+        self.A, self.B, self.C, self.D = A, B, C, D
+        self.n = n = A.shape[0]
+        self.lam = lam
+        self.modal = False
+        self.Bc = B.astype(complex)
+        self.negA = -A.astype(complex)
+        self.Cc = C.astype(complex)
+        self.diag = slice(None, None, n + 1)
+        self.d_scalar = float(D[0, 0]) if D.shape == (1, 1) else None
+        if V is not None:
+            lu, piv, info = _zgetrf(V)
+            if info == 0:
+                # dgeev's eigenvectors have unit 2-norm, so ||V||_1 <= sqrt(n) (an upper bound)
+                rcond, info2 = _zgecon(lu, math.sqrt(n))
+                if info2 == 0 and rcond * _MODAL_COND > 1.0:
+                    VB, _ = _zgetrs(lu, piv, self.Bc)
+                    self.modal = True
+                    self.CV = C @ V
+                    self.VB = VB
+                    if self.d_scalar is not None:  # SISO: residues C v_i (V^-1 B)_i
+                        self.res = self.CV[0] * VB[:, 0]
+
+    def many(self, w: np.ndarray) -> np.ndarray:
+        """``sigma_max(G(j w_k))`` for each ``w_k`` of the 1-D array ``w`` (modal when possible)."""
+        if self.modal:
+            R = 1.0 / (1j * w[:, None] - self.lam)
+            if self.d_scalar is not None:
+                return np.abs(R @ self.res + self.d_scalar)
+            G = (self.CV * R[:, None, :]) @ self.VB + self.D
+        else:
+            M = np.repeat(self.negA[None], len(w), axis=0)
+            M.reshape(len(w), -1)[:, self.diag] += 1j * w[:, None]
+            try:
+                G = self.C @ np.linalg.solve(M, self.Bc) + self.D
+            except np.linalg.LinAlgError as exc:
+                raise SynthesisError("hinfnorm: sys has a pole on the imaginary axis (singular "
+                                     "frequency response); its norm is infinite") from exc
+        return _smax_stack(G)
+
+    def slope(self, w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``sigma_max`` and its derivative ``Re(u^H dG/dw v)`` at ``w`` (modal form only)."""
+        R = 1.0 / (1j * w[:, None] - self.lam[None, :])
+        CR = self.CV[None, :, :] * R[:, None, :]
+        G = CR @ self.VB + self.D
+        Gw = (CR * (-1j * R)[:, None, :]) @ self.VB  # dG/dw = -j C (jwI - A)^-2 B
+        U, S, Vh = np.linalg.svd(G)
+        u, v = U[:, :, 0], Vh[:, 0, :]
+        d = np.einsum("kp,kpm,km->k", u.conj(), Gw, v.conj()).real
+        return S[:, 0], d
+
+    def exact(self, w: float) -> float:
+        """``sigma_max(G(j w))`` by a linear solve (``sigma_max(D)`` at infinity)."""
+        if math.isinf(w):
+            return _smax(self.D)
+        M = self.negA.copy()
+        M.flat[self.diag] += 1j * w
+        _, _, X, info = _zgesv(M, self.Bc)
+        if info != 0:
+            raise SynthesisError(f"hinfnorm: sys has a pole at j*{w:.6g} (singular frequency response); "
+                                 "its norm is infinite")
+        return _smax(self.Cc @ X + self.D)
+
+
+def local_peaks(resp: Response, w0: np.ndarray, width: np.ndarray, steps: int = 12) -> tuple[float, float]:
+    """Safeguarded secant iteration on ``d sigma_max / dw = 0`` from several starts at once.
+
+    Only accelerates the level-set iteration (which certifies the result): returns the best
+    ``(w, sigma_max)`` seen, so it never makes the lower bound worse.
+    """
+    w = np.maximum(np.asarray(w0, dtype=float), 0.0)
+    g, d = resp.slope(w)
+    k = int(np.argmax(g))
+    best_w, best_g = float(w[k]), float(g[k])
+    h = np.maximum(width, 1e-12 * np.maximum(w, 1.0))
+    keep = np.abs(d) * h > 1e-10 * g  # starts that are not yet stationary (e.g. a peak at w = 0)
+    if not np.any(keep):
+        return best_w, best_g
+    w, d, h = w[keep], d[keep], h[keep]
+    w_prev, d_prev = w, d
+    w = np.maximum(w + np.sign(d) * 0.1 * h, 0.0)
+    for _ in range(steps):
+        g, d = resp.slope(w)
+        k = int(np.argmax(g))
+        if g[k] > best_g:
+            best_w, best_g = float(w[k]), float(g[k])
+        dw = w - w_prev
+        dd = d - d_prev
+        with np.errstate(divide="ignore", invalid="ignore"):
+            step = np.where(dd * dw < 0, -d * dw / dd, np.sign(d) * 2.0 * np.abs(dw))
+        step = np.clip(np.nan_to_num(step), -4.0 * h, 4.0 * h)
+        w_prev, d_prev = w, d
+        w = np.maximum(w + step, 0.0)
+        # the value error is quadratic in the frequency error: (1e-6 * width)^2 is below tol
+        if np.all(np.abs(step) <= 1e-6 * h):
+            break
+    return best_w, best_g
+
+
+def _best_with_parabola(resp: Response, w: np.ndarray, h: np.ndarray) -> tuple[float, float]:
+    """Best point among ``w`` and the vertices of parabolas through ``w - h, w, w + h``.
+
+    One vectorised evaluation of the ``3 len(w)`` points (``h = 0`` or ``w - h < 0``: no parabola);
+    the vertex of the best sampled triple is evaluated exactly and returned if it is at least as good
+    as the best sampled point, else that point is. Returns ``(frequency, exact sigma_max)``: an
+    attained singular value, never below (up to rounding) the best sampled value. Only accelerates
+    the level-set iteration.
+    """
+    K = len(w)
+    h = np.where((w >= h) & (h > 0), h, 0.0)
+    g = resp.many(np.concatenate([w, w - h, w + h])).reshape(3, K)
+    flat = int(g.argmax())
+    j, i = divmod(flat, K)
+    g_best = float(g[j, i])
+    gv, gl, gr = float(g[0, i]), float(g[1, i]), float(g[2, i])
+    wi, hi = float(w[i]), float(h[i])
+    curv = gl - 2.0 * gv + gr
+    if hi > 0 and curv < 0:
+        wv = wi + 0.5 * hi * (gl - gr) / curv
+        if abs(wv - wi) <= 2.0 * hi:
+            ge = resp.exact(wv)
+            if ge >= g_best:
+                return wv, ge
+    wb = wi + (0.0, -hi, hi)[j]
+    return wb, resp.exact(wb)
+
+
+def hamiltonian_factory(A, B, C, D):
+    """Return ``H(gamma)`` of eq. (3) of [1] (``gamma > sigma_max(D)``), shape (2n, 2n), Fortran order.
+
+    The gamma-independent parts are precomputed through the SVD ``D = U diag(s) W'`` (``R^-1 = W
+    diag(1/(s^2 - gamma^2)) W'``, ``S^-1 = U diag(1/(s^2 - gamma^2)) U'``): ``H(gamma) = H0 + T c(gamma)``
+    with the rank-one terms of each singular direction stacked in ``T`` and the coefficients
+    ``c = (s_i r_i, -gamma r_i, gamma q_j)``, ``r = 1/(s_m^2 - gamma^2)``, ``q = 1/(s_p^2 - gamma^2)``.
+    For ``D = 0``: ``H = [[A, B B' / gamma], [-C' C / gamma, -A']]``.
+    """
+    n = A.shape[0]
+    p, m = D.shape
+    H0 = np.zeros((2 * n, 2 * n), order="F")
+    H0[:n, :n] = A
+    H0[n:, n:] = -A.T
+    if not np.any(D):
+        N = np.zeros((2 * n, 2 * n), order="F")
+        N[:n, n:] = B @ B.T
+        N[n:, :n] = -(C.T @ C)
+
+        def ham0(gamma: float) -> np.ndarray:
+            return H0 + N * (1.0 / gamma)
+
+        return ham0
+    U, sv, Wt, info = _lp.dgesdd(D)
+    if info != 0:  # pragma: no cover - dgesdd convergence failure
+        U, sv, Wt = np.linalg.svd(D)
+    r_ = len(sv)
+    s_m = np.zeros(m)
+    s_m[:r_] = sv
+    s_p = np.zeros(p)
+    s_p[:r_] = sv
+    Bw = B @ Wt.T  # B W: columns b_i
+    SC = U.T @ C  # U' C: rows c_j
+    # H11 = A - sum_i r_i s_i b_i c_i' (i < min(p, m)),  H12 = -gamma sum_i r_i b_i b_i',
+    # H21 = gamma sum_j q_j c_j' c_j,  H22 = -H11'
+    T = np.zeros((2 * n, 2 * n, 2 * m + p), order="F")
+    T[:n, :n, :r_] = -(Bw[:, None, :r_] * SC[:r_].T[None, :, :])  # -b_i c_i'
+    T[n:, n:, :r_] = SC[:r_].T[:, None, :] * Bw[None, :, :r_]  # c_i b_i'
+    T[:n, n:, m:2 * m] = Bw[:, None, :] * Bw[None, :, :]  # b_i b_i'
+    T[n:, :n, 2 * m:] = SC.T[:, None, :] * SC.T[None, :, :]  # c_j' c_j
+    T2 = T.reshape(4 * n * n, 2 * m + p, order="F")
+    sq = np.concatenate([s_m, s_m, s_p]) ** 2
+    fixed = np.concatenate([s_m, np.zeros(m + p)])
+    sign = np.array([0.0] * m + [-1.0] * m + [1.0] * p)
+
+    def ham(gamma: float) -> np.ndarray:
+        c = (fixed + gamma * sign) / (sq - gamma * gamma)
+        return H0 + (T2 @ c).reshape(2 * n, 2 * n, order="F")
+
+    return ham
+
+
+def imag_axis_frequencies(H: np.ndarray, scale: float | None = None) -> np.ndarray:
+    """Sorted non-negative frequencies ``w`` of eigenvalues ``j w`` of ``H`` (numerically on the axis).
+
+    An eigenvalue counts as imaginary when ``|Re lambda| < 1e-6 * max(|lambda|, 1e-6 ||H||_1)``; the
+    threshold is deliberately loose (spurious frequencies only add midpoint evaluations, while a
+    missed crossing would stop the iteration early). ``H`` is real, so its eigenvalues come in
+    conjugate pairs: one member of each pair (``Im lambda >= 0``) is kept.
+    """
+    if scale is None:
+        scale = float(np.abs(H).sum(axis=0).max())
+    wr, wi, _, _, info = _dgeev(H, compute_vl=0, compute_vr=0)
+    if info != 0:
+        raise SynthesisError(f"hinfnorm: the Hamiltonian eigenvalue problem did not converge (LAPACK "
+                             f"dgeev info={info}); try a larger tol or a better scaled realisation")
+    floor = 1e-6 * scale
+    if len(wr) <= _SCREEN_PY_MAX:
+        out = [y for x, y in zip(wr.tolist(), wi.tolist(), strict=True)
+               if y >= 0 and abs(x) < 1e-6 * max(math.hypot(x, y), floor)]
+        out.sort()
+        return np.array(out)
+    on = (np.abs(wr) < 1e-6 * np.maximum(np.hypot(wr, wi), floor)) & (wi >= 0)
+    return np.sort(wi[on])
+
+
+def level_set(A, B, C, D, tol: float, lam, V) -> tuple[float, float, float, float, int]:
+    """Bruinsma-Steinbuch iteration on a continuous-time system without imaginary-axis poles.
+
+    Parameters
+    ----------
+    A, B, C, D : numpy.ndarray
+        Real matrices, shapes (n, n), (n, m), (p, n), (p, m), n >= 1.
+    tol : float
+        Relative tolerance of the bracket.
+    lam : numpy.ndarray, shape (n,)
+        Eigenvalues of ``A``.
+    V : numpy.ndarray, shape (n, n), or None
+        Complex right eigenvectors of ``A`` (None: no modal evaluation).
+
+    Returns
+    -------
+    tuple
+        ``(value, peak_frequency, lower, upper, iterations)``: ``value = lower`` is attained at
+        ``peak_frequency`` and ``lower <= norm <= upper <= (1 + 2 tol) lower``.
+    """
+    n = A.shape[0]
+    resp = Response(A, B, C, D, lam, V)
+    refine = n >= REFINE_MIN_STATES and resp.modal
+    sig_d = _smax(D)
+    # Step 1 of [1]: initial lower bound from sigma_max(D), G(0) and the pole frequencies
+    mag = np.abs(lam)
+    if refine:
+        cands = np.concatenate([[0.0], mag, np.abs(lam.imag)])
+        g = resp.many(cands)
+        top = np.argsort(g)[::-1][:_REFINE_STARTS]
+        w0 = cands[top]
+        # local resonance width: real part of the pole nearest to each start
+        near = np.argmin(np.abs(mag[None, :] - w0[:, None]), axis=1)
+        w_peak, _ = local_peaks(resp, w0, np.abs(lam[near].real))
+        gamma_lb = resp.exact(w_peak)
+    else:
+        # candidates 0, |lam_i| and Im lam_i (one pole of each conjugate pair), each with a parabola of
+        # half-width |Re lam_i| / 2
+        up = lam.imag >= 0
+        lu = lam[up]
+        half = 0.5 * np.abs(lu.real)
+        cands = np.concatenate([[0.0], mag[up], lu.imag])
+        widths = np.concatenate([[0.0], half, half])
+        w_peak, gamma_lb = _best_with_parabola(resp, cands, widths)
+    if sig_d >= gamma_lb:
+        gamma_lb, w_peak = sig_d, math.inf
+    if gamma_lb == 0.0:  # G == 0
+        return 0.0, 0.0, 0.0, 0.0, 0
+    ham = hamiltonian_factory(A, B, C, D)
+    scale = None
+    iterations = 0
+    while iterations < MAX_ITERATIONS:
+        gamma = (1.0 + 2.0 * tol) * gamma_lb  # Step 2 of [1]
+        iterations += 1
+        H = ham(gamma)
+        if scale is None:  # ||H||_1 at the first level (changes little with gamma)
+            scale = float(np.abs(H).sum(axis=0).max())
+        w = imag_axis_frequencies(H, scale)
+        if w.size == 0:  # Step 3: no imaginary eigenvalue -> gamma is an upper bound
+            return gamma_lb, w_peak, gamma_lb, gamma, iterations
+        # Step 4: midpoints of consecutive crossings, eq. (9) ([2]: the set {sigma_max > gamma} is a
+        # union of such intervals), each polished by a parabola of half-width a quarter interval
+        if w.size == 1:
+            wk, gk = w[0], resp.exact(float(w[0]))
+        elif refine:
+            mids = 0.5 * (w[:-1] + w[1:])
+            gm = resp.many(mids)
+            k = int(np.argmax(gm))
+            wk = float(mids[k])
+            if gm[k] > gamma:
+                wk, _ = local_peaks(resp, np.array([wk]), np.array([0.25 * (w[k + 1] - w[k])]))
+            gk = resp.exact(wk)
+        else:
+            wk, gk = _best_with_parabola(resp, 0.5 * (w[:-1] + w[1:]), 0.25 * np.diff(w))
+        if gk > gamma_lb:
+            improved = gk > gamma
+            gamma_lb, w_peak = gk, float(wk)
+        else:
+            improved = False
+        if not improved:
+            # no midpoint exceeds the level: in exact arithmetic some midpoint does when gamma < norm,
+            # so the crossings found are numerical near-axis pairs around the peak: gamma is an upper bound
+            return gamma_lb, w_peak, gamma_lb, gamma, iterations
+    raise SynthesisError(  # pragma: no cover - quadratic convergence makes this practically unreachable
+        f"hinfnorm: level-set iteration did not converge in {MAX_ITERATIONS} iterations "
+        f"(lower bound {gamma_lb}); try a larger tol"
+    )
