@@ -1,35 +1,45 @@
 """Benchmark: ``synthesis.norms.hinfnorm`` against slycot's AB13DD (python-control ``linfnorm``).
 
-Run: ``python benchmarks/_hinfnorm_bench.py [--quick]``
+Run: ``python benchmarks/_hinfnorm_bench.py [--quick] [--runs K]``
 
 For a fixed, seeded set of stable systems (4 to 60 states, SISO and MIMO, with and without
-feedthrough, lightly damped resonances) it measures in the same run, interleaved, the best-of-N time of
-``hinfnorm(sys)`` (default tol 1e-10) and of ``control.linfnorm(sys, tol=1e-10)`` (AB13DD), and the
-relative difference of the two norms (the best of N calls is the least load-sensitive statistic on a
-shared machine; the median is reported too). Target: time ratio hinfnorm / AB13DD <= 3.
+feedthrough, lightly damped resonances) it measures in the same run, interleaved call by call, the
+time of ``hinfnorm(sys)`` (default tol 1e-10) and of ``control.linfnorm(sys, tol=1e-10)`` (AB13DD),
+and the relative difference of the two norms. Reported per system: the median wall time of N calls of
+each method, their ratio (target: hinfnorm / AB13DD <= 3), the median thread CPU time ratio (less
+sensitive to other processes on a shared machine), and, with ``--runs K``, the spread (min / max) of
+the wall-time ratio over K independent runs; the last line gives the geometric mean of the ratios.
 
-Both are timed with every loaded OpenBLAS (numpy's, scipy's and slycot's copies) limited to one thread:
-on a shared 2-core machine the default multi-threaded OpenBLAS makes a 120 x 120 ``eigvals`` 10-50x
-slower and the timings meaningless (``blas_threads``; restored afterwards).
+Both are timed with BLAS limited to one thread: the environment variables are set before NumPy is
+imported when the script is run (``OPENBLAS_NUM_THREADS`` etc.), and every loaded OpenBLAS (numpy's,
+scipy's and slycot's copies) is also limited at run time (``blas_threads``; restored afterwards) for
+when the module is imported by another benchmark. On a shared 2-core machine the default
+multi-threaded OpenBLAS makes a 120 x 120 ``eigvals`` 10-50x slower and the timings meaningless.
 
 ``hinfnorm_rows()`` returns the table rows (dicts) for ``benchmarks/bench_synthesis.py``.
 """
 
 from __future__ import annotations
 
-import argparse
-import contextlib
-import ctypes
-import math
-import statistics
-import time
-from typing import Any
+import os
 
-import control
-import numpy as np
-import scipy.linalg as sla
+if __name__ == "__main__":  # before NumPy is imported: single-threaded BLAS for both methods
+    for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+        os.environ.setdefault(_var, "1")
 
-from synthesis.norms import hinfnorm
+import argparse  # noqa: E402
+import contextlib  # noqa: E402
+import ctypes  # noqa: E402
+import math  # noqa: E402
+import statistics  # noqa: E402
+import time  # noqa: E402
+from typing import Any  # noqa: E402
+
+import control  # noqa: E402
+import numpy as np  # noqa: E402
+import scipy.linalg as sla  # noqa: E402
+
+from synthesis.norms import hinfnorm  # noqa: E402
 
 
 def _modal(rng: np.random.Generator, n: int, p: int, m: int, zeta: tuple[float, float], feedthrough: bool):
@@ -108,14 +118,26 @@ def blas_threads(k: int):
             setter(v)
 
 
-def _time(fn) -> float:
+def _time(fn) -> tuple[float, float]:
+    """(wall time, thread CPU time) of one call [s]."""
+    c0 = time.thread_time()
     t0 = time.perf_counter()
     fn()
-    return time.perf_counter() - t0
+    t1 = time.perf_counter()
+    return t1 - t0, time.thread_time() - c0
 
 
-def hinfnorm_rows(quick: bool = False) -> list[dict[str, Any]]:
-    """Time and accuracy of hinfnorm vs AB13DD on :func:`systems` (AB13DD fields None without slycot)."""
+def hinfnorm_rows(quick: bool = False, runs: int = 1) -> list[dict[str, Any]]:
+    """Time and accuracy of hinfnorm vs AB13DD on :func:`systems` (AB13DD fields None without slycot).
+
+    Parameters
+    ----------
+    quick : bool
+        Fewer calls per run (7 instead of 31).
+    runs : int
+        Independent runs; ``ratio`` is the median over runs of the per-run median-time ratio, and
+        ``ratio_min`` / ``ratio_max`` give the spread.
+    """
     try:
         import slycot  # noqa: F401
 
@@ -124,34 +146,46 @@ def hinfnorm_rows(quick: bool = False) -> list[dict[str, Any]]:
         have_slycot = False
     np.random.seed(1)  # noqa: NPY002 - control.rss draws from numpy's global generator
     with blas_threads(1):
-        return _rows(have_slycot, quick)
+        return _rows(have_slycot, quick, max(1, int(runs)))
 
 
-def _rows(have_slycot: bool, quick: bool) -> list[dict[str, Any]]:
+def _rows(have_slycot: bool, quick: bool, runs: int) -> list[dict[str, Any]]:
     rows = []
-    repeat = 5 if quick else 21
+    calls = 7 if quick else 31
     for label, sys in systems():
         res = hinfnorm(sys)
         row: dict[str, Any] = {
             "system": label, "n": sys.nstates, "p": sys.noutputs, "m": sys.ninputs,
             "hinfnorm": res.value, "iterations": res.iterations,
             "ab13dd": None, "rel_diff": None, "t_hinfnorm_ms": None, "t_ab13dd_ms": None, "ratio": None,
-            "t_hinfnorm_median_ms": None, "t_ab13dd_median_ms": None,
+            "ratio_min": None, "ratio_max": None, "cpu_ratio": None, "runs": runs,
         }
-        th, ta = [], []
-        for _ in range(repeat):  # interleave to share the machine's load fairly
-            th.append(_time(lambda s=sys: hinfnorm(s)))
-            if have_slycot:
-                ta.append(_time(lambda s=sys: control.linfnorm(s, tol=1e-10)))
-        row["t_hinfnorm_ms"] = 1e3 * min(th)
-        row["t_hinfnorm_median_ms"] = 1e3 * statistics.median(th)
         if have_slycot:
             ref = float(control.linfnorm(sys, tol=1e-10)[0])
             row["ab13dd"] = ref
             row["rel_diff"] = abs(res.value - ref) / ref
-            row["t_ab13dd_ms"] = 1e3 * min(ta)
-            row["t_ab13dd_median_ms"] = 1e3 * statistics.median(ta)
-            row["ratio"] = row["t_hinfnorm_ms"] / row["t_ab13dd_ms"]
+        th_runs, ta_runs, ratios, cpu_ratios = [], [], [], []
+        for _ in range(runs):
+            th, ta, ch, ca = [], [], [], []
+            for _ in range(calls):  # interleave to share the machine's load fairly
+                w, c = _time(lambda s=sys: hinfnorm(s))
+                th.append(w)
+                ch.append(c)
+                if have_slycot:
+                    w, c = _time(lambda s=sys: control.linfnorm(s, tol=1e-10))
+                    ta.append(w)
+                    ca.append(c)
+            th_runs.append(statistics.median(th))
+            if have_slycot:
+                ta_runs.append(statistics.median(ta))
+                ratios.append(th_runs[-1] / ta_runs[-1])
+                cpu_ratios.append(statistics.median(ch) / statistics.median(ca))
+        row["t_hinfnorm_ms"] = 1e3 * statistics.median(th_runs)
+        if have_slycot:
+            row["t_ab13dd_ms"] = 1e3 * statistics.median(ta_runs)
+            row["ratio"] = statistics.median(ratios)
+            row["ratio_min"], row["ratio_max"] = min(ratios), max(ratios)
+            row["cpu_ratio"] = statistics.median(cpu_ratios)
         rows.append(row)
     return rows
 
@@ -160,27 +194,36 @@ def _fmt(v: Any, spec: str) -> str:
     return "-" if v is None else format(v, spec)
 
 
+def _gmean(values: list[float]) -> float:
+    return math.exp(sum(math.log(v) for v in values) / len(values))
+
+
 def print_table(rows: list[dict[str, Any]]) -> None:
-    """Print the rows as a text table with the geometric-mean time ratio."""
-    head = f"{'system':34s} {'n':>3s} {'hinfnorm':>14s} {'rel diff':>9s} {'it':>3s} {'t ours':>8s} {'t AB13DD':>8s} {'ratio':>6s}"
+    """Print the rows as a text table with the geometric-mean time ratios."""
+    head = (f"{'system':30s} {'n':>3s} {'hinfnorm':>13s} {'rel diff':>8s} {'it':>2s} {'t ours':>8s} "
+            f"{'t AB13DD':>8s} {'ratio':>5s} {'spread':>11s} {'cpu':>5s}")
     print(head)
     print("-" * len(head))
     for r in rows:
-        print(f"{r['system']:34s} {r['n']:3d} {r['hinfnorm']:14.8g} {_fmt(r['rel_diff'], '9.1e')} "
-              f"{r['iterations']:3d} {_fmt(r['t_hinfnorm_ms'], '7.3f')}m {_fmt(r['t_ab13dd_ms'], '7.3f')}m "
-              f"{_fmt(r['ratio'], '6.2f')}")
+        spread = "-" if r["ratio_min"] is None else f"{r['ratio_min']:.2f}-{r['ratio_max']:.2f}"
+        print(f"{r['system']:30s} {r['n']:3d} {r['hinfnorm']:13.8g} {_fmt(r['rel_diff'], '8.1e')} "
+              f"{r['iterations']:2d} {_fmt(r['t_hinfnorm_ms'], '7.3f')}m {_fmt(r['t_ab13dd_ms'], '7.3f')}m "
+              f"{_fmt(r['ratio'], '5.2f')} {spread:>11s} {_fmt(r['cpu_ratio'], '5.2f')}")
     ratios = [r["ratio"] for r in rows if r["ratio"] is not None]
     if ratios:
-        gm = math.exp(sum(math.log(v) for v in ratios) / len(ratios))
-        print(f"time ratio hinfnorm / AB13DD: geometric mean {gm:.2f}, max {max(ratios):.2f} (target <= 3); "
-              f"max rel diff {max(r['rel_diff'] for r in rows):.1e} (target <= 1e-6)")
+        cpu = [r["cpu_ratio"] for r in rows if r["cpu_ratio"] is not None]
+        print(f"time ratio hinfnorm / AB13DD (median wall time, {rows[0]['runs']} run(s)): geometric mean "
+              f"{_gmean(ratios):.2f}, max {max(ratios):.2f} (target <= 3); CPU-time ratio: geometric mean "
+              f"{_gmean(cpu):.2f}, max {max(cpu):.2f}; max rel diff {max(r['rel_diff'] for r in rows):.1e} "
+              "(target <= 1e-6)")
 
 
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--quick", action="store_true", help="fewer repetitions")
+    parser.add_argument("--quick", action="store_true", help="fewer calls per run")
+    parser.add_argument("--runs", type=int, default=1, help="independent runs (spread of the ratio)")
     args = parser.parse_args(argv)
-    print_table(hinfnorm_rows(quick=args.quick))
+    print_table(hinfnorm_rows(quick=args.quick, runs=args.runs))
 
 
 if __name__ == "__main__":
