@@ -341,6 +341,9 @@ def load_airframe(path: str | os.PathLike[str]) -> Airframe:
         raise AirframeError(f"cannot be read: {exc.strerror}", file=display) from None
     except tomllib.TOMLDecodeError as exc:
         raise AirframeError(f"not valid TOML: {exc}", file=display) from None
+    except UnicodeDecodeError as exc:
+        raise AirframeError(f"not a text file (TOML must be UTF-8; byte {exc.start} is not): give an airframe "
+                            "TOML file", file=display) from None
     where = Where(file=display)
     chk.check_keys(data, TOP_LEVEL_KEYS, where, what="the top level", required=("name", "mass", "inertia"))
     if "rotors" in data and not (

@@ -142,7 +142,13 @@ def _resolve(spec: str | os.PathLike[str], base_dir: Path | None, where: Where) 
             f"PX4 geometry file '{text_spec}' not found (looked at {path}); give a path (relative to "
             f"the airframe file) or 'px4:NAME' with NAME one of: {', '.join(px4_layout_names())}"
         )
-    return str(path), path.read_text(encoding="utf-8")
+    try:
+        return str(path), path.read_text(encoding="utf-8")
+    except UnicodeDecodeError as exc:
+        raise where.error(f"PX4 geometry file '{text_spec}' is not a text file (TOML must be UTF-8; byte "
+                          f"{exc.start} is not)") from None
+    except OSError as exc:
+        raise where.error(f"PX4 geometry file '{text_spec}' cannot be read: {exc.strerror}") from None
 
 
 def load_px4_geometry(

@@ -37,6 +37,7 @@ way: beyond that point no real trim exists and Newton's method cannot converge).
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -314,18 +315,29 @@ def _solve_rate(model, par: np.ndarray, what: str):
     return z, U, its
 
 
-def _limit_text(model, solve, what: str, request: np.ndarray, unit: str, iterations: int = 14) -> str:
+def _limit_text(model, solve, what: str, request: np.ndarray, unit: str, iterations: int = 16) -> str:
     """Largest fraction s in [0, 1) of ``request`` that ``solve(s)`` (-> U, or TrimError) can hold.
 
-    Bisection on s (``iterations`` halvings, relative precision 2^-iterations); returns a sentence naming
-    the fraction, the request scaled by it and the rotor at its limit there (U = 1 or zero thrust), or
-    "" when even s = 0 fails.
+    The decade ``[hi / 10, hi]`` holding s is found first (hi = 1, 0.1, ...), then bisection
+    (``iterations`` halvings: relative precision better than 10 * 2^-iterations); returns a sentence
+    naming the fraction, the request scaled by it and the rotor at its limit there (U = 1 or zero
+    thrust), or "" when even s = 0 fails.
     """
     try:
         U_lo = solve(0.0)
     except TrimError:
         return ""
-    lo, hi = 0.0, 1.0
+    hi = 1.0
+    for _ in range(16):  # bracket [hi / 10, hi] by decades first: requests far beyond the limit
+        try:
+            U_lo = solve(0.1 * hi)
+        except TrimError:
+            hi *= 0.1
+        else:
+            break
+    else:
+        return f". Limit: the rotors hold less than {hi:.0e}x this {what}"
+    lo = 0.1 * hi
     for _ in range(iterations):
         mid = 0.5 * (lo + hi)
         try:
@@ -345,9 +357,20 @@ def _limit_text(model, solve, what: str, request: np.ndarray, unit: str, iterati
         reason = (f"rotor {rotors[i_lo]!r} reaches zero thrust ({names[i_lo]} = {U_lo[i_lo]:.3f}; "
                   "T = K_T w^2 >= 0, a rotor cannot pull the other way)")
     scaled = ", ".join(f"{lo * v:.3g}" for v in request)
-    return (f". Limit: the rotors hold at most {lo:.3f}x this {what}, ({scaled}) {unit}, where {reason}")
+    return (f". Limit: the rotors hold at most {lo:.4g}x this {what}, ({scaled}) {unit}, where {reason}")
 
 
+def _quiet(fn):
+    """Run a trim with numpy overflow/invalid warnings off: the solver checks every result for
+    finiteness and raises TrimError itself, so absurd requests give one clear error, not warnings."""
+    @functools.wraps(fn)
+    def wrapper(*args: Any, **kwargs: Any):
+        with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+            return fn(*args, **kwargs)
+    return wrapper
+
+
+@_quiet
 def trim_hover(model, *, psi: float = 0.0, position: Any = (0.0, 0.0, 0.0), d: Any = None) -> OperatingPoint:
     """Hover trim: f(x, U, d) = 0 with Omega = 0, v = 0 (eqs. 3-9).
 
@@ -375,6 +398,7 @@ def trim_hover(model, *, psi: float = 0.0, position: Any = (0.0, 0.0, 0.0), d: A
     return _finish(model, "hover", x, U, d, "hover: all of f(x, U, d) is zero", {"iterations": its})
 
 
+@_quiet
 def trim_flight(model, *, vn: float = 0.0, ve: float = 0.0, vd: float = 0.0, psi: float | None = None,
                 heading: str = "fixed", position: Any = (0.0, 0.0, 0.0), d: Any = None) -> OperatingPoint:
     """Steady flight at a constant NED velocity (level for vd = 0): drag of eq. (6) balanced by tilt.
@@ -433,6 +457,7 @@ def trim_flight(model, *, vn: float = 0.0, ve: float = 0.0, vd: float = 0.0, psi
                    exclude_position=True)
 
 
+@_quiet
 def trim_rate(model, *, p: float = 0.0, q: float = 0.0, r: float = 0.0, phi: float = 0.0,
               theta: float = 0.0, psi: float = 0.0, velocity: Any = (0.0, 0.0, 0.0),
               position: Any = (0.0, 0.0, 0.0), d: Any = None) -> OperatingPoint:

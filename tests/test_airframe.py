@@ -624,3 +624,10 @@ def test_bad_default_value_says_it_comes_from_rotor_default(tmp_path):
     rotors[1]["motor_gain"] = -5.0
     with pytest.raises(AirframeError, match=r"rotor 2 of 4 \('rl'\): must be > 0 \[rad/s per unit command\], got -5$"):
         make_airframe(**geometry(rotors=rotors))
+
+
+def test_binary_file_is_a_clear_error(tmp_path):
+    path = tmp_path / "af.toml"
+    path.write_bytes(b"\xff\xfe\x00 not text")
+    with pytest.raises(AirframeError, match=r"af\.toml: not a text file \(TOML must be UTF-8; byte 0 is not\)"):
+        load_airframe(path)

@@ -229,3 +229,14 @@ def test_layout_of_wrong_type(layout):
     with pytest.raises(AirframeError, match=r"key 'layout': must be "):
         make_airframe(name="x", mass=1.0, inertia=[0.01, 0.01, 0.02], layout=layout, arm_length=0.2,
                       rotor_default=DEFAULT)
+
+
+def test_binary_layout_file_is_a_clear_error(tmp_path):
+    (tmp_path / "geo.toml").write_bytes(b"\xff\xfe\x00 not text")
+    airframe = (tmp_path / "af.toml")
+    airframe.write_text('name = "b"\nmass = 1.0\ninertia = [0.01, 0.01, 0.02]\nlayout = "geo.toml"\n'
+                        'arm_length = 0.2\n[rotor_default]\nthrust_coefficient = 1e-5\n'
+                        'motor_time_constant = 0.02\nmotor_gain = 900.0\n')
+    with pytest.raises(AirframeError, match=r"af\.toml: key 'layout': PX4 geometry file 'geo\.toml' is not a "
+                                            r"text file"):
+        load_airframe(airframe)

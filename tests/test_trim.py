@@ -270,3 +270,22 @@ def test_flight_limits_descent_and_saturation():
     assert model.trim_flight(vn=v_max - 0.05).residual <= 1e-9
     with pytest.raises(TrimError):
         model.trim_flight(vn=v_max + 0.05)
+
+
+def test_absurd_requests_give_one_clear_error_without_warnings():
+    import warnings
+
+    model = UniversalModel(ring_airframe(4))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # no numpy overflow warnings may escape
+        with pytest.raises(TrimError, match=r"Limit: the rotors hold less than 1e-16x this rate"):
+            model.trim_rate(p=1e300, q=1e300, r=1.0)
+        with pytest.raises(TrimError, match=r"Limit: the rotors hold less than 1e-16x this velocity"):
+            UniversalModel(ring_airframe(4, drag=np.array([0.1, 0.1, 0.2]))).trim_flight(vn=1e200)
+        # far beyond, but within 16 decades: the decade search then the bisection still find the limit
+        with pytest.raises(TrimError, match=r"at most \d\.\d+e-06x this rate.*reaches zero thrust") as exc:
+            model.trim_rate(p=1e6, q=1e6, r=1e6)
+    d = 0.25 * np.cos(np.pi / 4)
+    limit = np.sqrt(model.airframe.mass * model.airframe.gravity * d / 0.04)  # as in the test above
+    got = float(__import__("re").search(r"at most (\S+)x this rate", str(exc.value)).group(1)) * 1e6
+    assert got == pytest.approx(limit, rel=2e-3)
