@@ -389,12 +389,22 @@ def trim_hover(model, *, psi: float = 0.0, position: Any = (0.0, 0.0, 0.0), d: A
     ------
     TrimError
         Not enough thrust ("hover needs 1.7x the thrust available at U = 1"), a command outside (0, 1], or
-        no convergence.
+        no convergence; with disturbances also the largest fraction of ``d`` that can be held.
     """
     psi = _scalar(psi, "psi")
     pos = _finite(position, "position", 3)
     d = np.zeros(6) if d is None else _finite(d, "d", 6)
-    x, U, its, _ = _solve_level(model, pos, np.zeros(3), psi, d, f"hover of {model.airframe.name!r}")
+    what = f"hover of {model.airframe.name!r}"
+    try:
+        x, U, its, _ = _solve_level(model, pos, np.zeros(3), psi, d, what)
+    except TrimError as exc:
+        if not np.any(d):
+            raise
+        def solve(s: float) -> np.ndarray:  # disturbances (wind, Delta) scaled together
+            return _solve_level(model, pos, np.zeros(3), psi, s * d, what)[1]
+
+        raise TrimError(str(exc) + _limit_text(model, solve, "disturbance", d, "(dp dq dr [rad/s^2], "
+                                                "wind NED [m/s])")) from None
     return _finish(model, "hover", x, U, d, "hover: all of f(x, U, d) is zero", {"iterations": its})
 
 

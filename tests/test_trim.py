@@ -289,3 +289,19 @@ def test_absurd_requests_give_one_clear_error_without_warnings():
     limit = np.sqrt(model.airframe.mass * model.airframe.gravity * d / 0.04)  # as in the test above
     got = float(__import__("re").search(r"at most (\S+)x this rate", str(exc.value)).group(1)) * 1e6
     assert got == pytest.approx(limit, rel=2e-3)
+
+
+def test_hover_in_too_strong_wind_names_the_limit_equal_to_flight():
+    # drag depends on v - wind only: hovering in a wind w is flying at -w through still air
+    af = ring_airframe(4, drag=np.array([0.1, 0.1, 0.2]))
+    model = UniversalModel(af)
+    with pytest.raises(TrimError, match=r"this disturbance, \(0, 0, 0, 0, 0, -\S+\) .*reaches zero thrust") as w:
+        model.trim_hover(d=[0, 0, 0, 0, 0, -40.0])  # updraft
+    with pytest.raises(TrimError) as f:
+        model.trim_flight(vd=40.0)
+    assert _limit_fraction(str(w.value)) == pytest.approx(_limit_fraction(str(f.value)), abs=2e-4)
+    assert _limit_fraction(str(w.value)) * 40.0 == pytest.approx(np.sqrt(af.mass * af.gravity / 0.2), abs=0.02)
+    hover = model.trim_hover(d=[0, 0, 0, 6.0, -2.0, 0])
+    flight = model.trim_flight(vn=-6.0, ve=2.0)
+    np.testing.assert_allclose(hover.U, flight.U, rtol=1e-9)
+    np.testing.assert_allclose(hover.x[6:8], flight.x[6:8], atol=1e-10)
