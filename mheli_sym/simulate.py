@@ -35,7 +35,13 @@ import casadi as ca
 import numpy as np
 
 from .codegen import c_prefix, rk4_expr
-from .compiled import FastCall, compile_functions, openmp_threads_source, quiet_stderr
+from .compiled import (
+    DEFAULT_FLAGS,
+    FastCall,
+    compile_functions,
+    openmp_threads_source,
+    quiet_stderr,
+)
 from .errors import CodegenError
 from .sim_controllers import (
     Controller,
@@ -46,6 +52,7 @@ from .sim_controllers import (
     lqr_hover_controller,
     noise_rows,
 )
+from .sim_driver import Driver, driver_source
 from .sim_result import BatchResult, SimulationResult
 
 __all__ = [
@@ -273,11 +280,31 @@ class ClosedLoop:
         self.controller = controller
         self.controller_state_names = tuple(state_names) if len(state_names) == self.nc else \
             tuple(f"xc{i + 1}" for i in range(self.nc))
-        funcs = [self._plant_period()] if self.python_callback else self._chunks(controller)
-        self._chunk_functions = [] if self.python_callback else funcs
-        self.library = compile_functions(funcs, f"{sim.prefix}_cl", warn_stacklevel=3, **sim._build)
-        self._fast = {f.name(): FastCall(self.library[f.name()]) for f in funcs}
         self._maps: dict[int, Any] = {}
+        self._driver: Driver | None = None
+        self._chunk_functions: list[ca.Function] = []
+        if self.python_callback:
+            funcs = [self._plant_period()]
+            self.library = compile_functions(funcs, f"{sim.prefix}_cl", warn_stacklevel=3, **sim._build)
+            self._fast = {f.name(): FastCall(self.library[f.name()]) for f in funcs}
+            return
+        # compiled: the period function + a C loop over periods and runs (OpenMP), see sim_driver.py
+        P, name = self._period(controller), f"{sim.prefix}_cl"
+        src = driver_source(name, nx=n, nc=self.nc, nu=nu, nd=sim.nd, ratio=ratio)
+        flags = tuple(sim._build["flags"] or DEFAULT_FLAGS)
+        os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")  # idle OpenMP workers sleep, not spin
+        build = dict(sim._build, flags=(*flags, "-fopenmp"))
+        try:
+            self.library = compile_functions([P], name, warn_stacklevel=3, extra_source=src, **build)
+        except CodegenError:  # compiler without OpenMP: serial batches
+            build["flags"] = flags
+            self.library = compile_functions([P], name, warn_stacklevel=3, extra_source=src, **build)
+        if self.library.info.interpreted:  # no compiler: chunked mapaccum in CasADi's interpreter
+            self._chunk_functions = self._chunks(P)
+            self._fast = {f.name(): FastCall(f) for f in self._chunk_functions}
+        else:
+            self._driver = Driver(self.library.info.path, name)
+            self._fast = {}
 
     # -- building ----------------------------------------------------------------------------------
     def _period_symbols(self, kind: Any) -> tuple[Any, ...]:
@@ -314,8 +341,8 @@ class ClosedLoop:
                                [Xs[:, -1], xc_next, Xs, Ucmd, Uapp])
         raise SimulationError("controller cannot be evaluated symbolically")  # pragma: no cover
 
-    def _chunks(self, controller: ca.Function) -> list[ca.Function]:
-        s, P, out = self.sim, self._period(controller), []
+    def _chunks(self, P: ca.Function) -> list[ca.Function]:
+        s, out = self.sim, []
         for K in CHUNKS:
             acc = P.mapaccum(f"cl_acc{K}", K, [0, 1], [0, 1])
             x0, xc0 = ca.MX.sym("x0", s.n), ca.MX.sym("xc0", self.nc)
@@ -394,6 +421,11 @@ class ClosedLoop:
         X[0], XC[0] = x, xc
         if self.python_callback:
             self._run_python(X, XC, UC, UA, T, D, NZ, p)
+        elif self._driver is not None:
+            flag = self._driver.run(K_total, X[0], np.ascontiguousarray(XC[0]), T, D, NZ, p, s.dt, X[1:],
+                                    XC[1:], UC, UA)
+            if flag:
+                raise SimulationError(f"the compiled closed loop failed (CasADi status {flag})")
         else:
             self._run_compiled(X, XC, UC, UA, T, D, NZ, p)
         return SimulationResult(
@@ -510,6 +542,9 @@ class ClosedLoop:
         else:
             D_all = np.stack([self._disturbance(dd, S) for dd in dist_list])
         T = np.arange(K_total) * self.control_dt
+        if self._driver is not None:
+            return self._batch_driver(B, S, K_total, X0, P, D_all, dist_list is None, T, noise, seed,
+                                      threads, store)
         bl = max(1, min(int(block), B))
         Xall = np.empty((B, S + 1, s.n)) if store == "all" else None
         Uall = np.empty((B, S, s.nu)) if store == "all" else None
@@ -556,6 +591,34 @@ class ClosedLoop:
             if Xall is not None:
                 Xall[b0:b0 + nb, 0] = X0[b0:b0 + nb]
         return BatchResult(t=np.arange(S + 1) * s.dt, x=Xall, x_final=xfin, U=Uall,
+                           d=D_all if store == "all" else None, parameters=np.array(P),
+                           state_names=s.state_names, input_names=s.input_names,
+                           disturbance_names=s.disturbance_names, seconds=seconds)
+
+    def _batch_driver(self, B, S, K_total, X0, P, D_all, shared_d, T, noise, seed, threads, store):
+        s, M = self.sim, self.ratio
+        X0 = np.ascontiguousarray(X0, dtype=float)
+        XC0 = np.ascontiguousarray(np.broadcast_to(self.xc0, (B, self.nc)), dtype=float)
+        D = np.ascontiguousarray(D_all[0] if shared_d else D_all, dtype=float)
+        NZ = None if noise is None else np.ascontiguousarray(np.stack([
+            self._noise(noise, K_total, np.random.default_rng(None if seed is None else seed + b))
+            for b in range(B)]))
+        Pc = np.ascontiguousarray(P, dtype=float)
+        Xall = np.empty((B, S + 1, s.n)) if store == "all" else None
+        UA = np.empty((B, K_total, s.nu)) if store == "all" else None
+        XF = np.empty((B, s.n))
+        t0 = time.perf_counter()
+        flag = self._driver.run_batch(
+            K_total, X0, XC0, T, D, 0 if shared_d else S * s.nd, NZ, K_total * s.n, Pc, s.np_, s.dt,
+            None if Xall is None else Xall.reshape(-1)[s.n:], (S + 1) * s.n, UA, XF, max(1, int(threads)))
+        seconds = time.perf_counter() - t0
+        if flag:
+            raise SimulationError(f"the compiled closed loop failed in a batch run (CasADi status {flag})")
+        if Xall is not None:
+            Xall[:, 0] = X0
+        xfin = XF if K_total else X0.copy()
+        U = None if UA is None else (UA if M == 1 else np.repeat(UA, M, axis=1))
+        return BatchResult(t=np.arange(S + 1) * s.dt, x=Xall, x_final=xfin, U=U,
                            d=D_all if store == "all" else None, parameters=np.array(P),
                            state_names=s.state_names, input_names=s.input_names,
                            disturbance_names=s.disturbance_names, seconds=seconds)
