@@ -12,8 +12,8 @@ load perturbation ``dp = 2 sin(pi t + 1)``, computed in one run by:
 - the compiled simulator.
 
 Also: code generation, compile and first-result times (fresh cache), batch throughput (1000 runs of
-1 s, 1 vs 2 OpenMP threads), Python->C overhead of one call through ``Function.buffer()``, and a
-second run in a fresh process on the same cache (it must compile nothing).
+1 s, 1 vs 2 OpenMP threads, one compiled call each), Python->C overhead of one call through
+``Function.buffer()``, and a second run in a fresh process on the same cache (it must compile nothing).
 
 Run: ``/work/venv/bin/python benchmarks/bench_sim.py [--repeats 7] [--slow-repeats 1]``. Timings are
 medians; ratios are against the compiled simulator measured in the same run.
@@ -170,12 +170,11 @@ def main(argv=None) -> int:
     B = 1000
     xb = np.tile(np.array(op.x), (B, 1))
     xb[:, 6] = np.linspace(-0.1, 0.1, B)
-    loop.simulate_batch(1.0, x0=xb[:4], disturbances=scenario, threads=2, block=50)  # builds the library
-    batch_compile = loop._batch_library(50)[2].compile_seconds
+    loop.simulate_batch(1.0, x0=xb[:4], disturbances=scenario, threads=2)  # warm-up (same library)
     t_b = {}
     for th in (1, 2):
         t_b[th], bres = median_time(
-            lambda th=th: loop.simulate_batch(1.0, x0=xb, disturbances=scenario, threads=th, block=50,
+            lambda th=th: loop.simulate_batch(1.0, x0=xb, disturbances=scenario, threads=th,
                                               store="final"), max(3, args.repeats // 2), f"batch {th}")
     one = loop.simulate(1.0, x0=xb[123], disturbance=scenario)
     batch_err = float(np.max(np.abs(bres.x_final[123] - one.x[-1])))
@@ -219,7 +218,6 @@ def main(argv=None) -> int:
           f"{t_b[2]:.3f} s ({B / t_b[2]:.0f} runs/s), speed-up {t_b[1] / t_b[2]:.2f}x (best of repeats: "
           f"{BEST['batch 1']:.3f} s / {BEST['batch 2']:.3f} s = {BEST['batch 1'] / BEST['batch 2']:.2f}x); "
           f"batch vs single run {batch_err:.1e}")
-    print(f"batch library (OpenMP map of 50 runs) compile: {batch_compile:.3f} s")
     print(f"Python->C overhead per buffer call: {t_call * 1e6:.3f} us")
     print(f"second run, fresh process: compiled simulator={second['compiled_sim']}, closed loop="
           f"{second['compiled_loop']}, compile time {second['compile_seconds']:.3f} s, first result "
@@ -239,7 +237,7 @@ def main(argv=None) -> int:
             "medians_s": rows, "cpu_medians_s": CPU, "best_s": BEST, "err_numpy": err_np, "err_interp": err_interp, "err_ivp": err_ivp,
             "codegen_s": t_codegen, "compile_sim_s": compile_sim, "compile_loop_s": compile_loop,
             "first_result_s": t_first, "batch_1thread_s": t_b[1], "batch_2threads_s": t_b[2],
-            "call_overhead_s": t_call, "second_run": second, "batch_compile_s": batch_compile,
+            "call_overhead_s": t_call, "second_run": second,
             "targets": dict(checks)}, indent=2))
     return 0
 

@@ -18,13 +18,11 @@ so a call costs well under a microsecond of Python overhead.
 
 from __future__ import annotations
 
-import contextlib
 import hashlib
 import os
 import shlex
 import shutil
 import subprocess
-import sys
 import tempfile
 import time
 import uuid
@@ -375,37 +373,3 @@ class FastCall:
             dst[...] = a.reshape(dst.shape)
         self._trigger()
         return [o.copy() for o in self.outputs]
-
-
-@contextlib.contextmanager
-def quiet_stderr():
-    """Silence C-level stderr (file descriptor 2) inside the block."""
-    sys.stderr.flush()
-    saved = os.dup(2)
-    try:
-        with open(os.devnull, "w") as null:
-            os.dup2(null.fileno(), 2)
-            yield
-    finally:
-        os.dup2(saved, 2)
-        os.close(saved)
-
-
-_THREADS_C = """
-#ifdef _OPENMP
-#include <omp.h>
-#endif
-CASADI_SYMBOL_EXPORT int {name}_set_threads(int n) {{
-#ifdef _OPENMP
-  omp_set_num_threads(n);
-  return n;
-#else
-  return 1;
-#endif
-}}
-"""
-
-
-def openmp_threads_source(name: str) -> str:
-    """C source of ``int NAME_set_threads(int n)`` (omp_set_num_threads; returns 1 without OpenMP)."""
-    return _THREADS_C.format(name=name)

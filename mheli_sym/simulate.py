@@ -17,11 +17,14 @@ The plant is the universal model of the reference paper, section 2 (eqs. 1-9), s
   call per control sample.
 - :meth:`ClosedLoop.simulate` returns a :class:`SimulationResult`; :meth:`ClosedLoop.simulate_batch`
   runs many initial states / disturbance scenarios / parameter sets in one compiled call, parallel
-  over trajectories (CasADi ``map`` with ``"openmp"``, compiled with ``-fopenmp``; serial when the
-  compiler has no OpenMP).
+  over trajectories (OpenMP, the library is compiled with ``-fopenmp``; serial when the compiler has
+  no OpenMP).
 
-Long runs are cut into chunks of 1000, 100, 10 and 1 control periods (CasADi ``mapaccum``, compiled
-once): a 30 s run at 1 kHz is 30 calls of the 1000-period chunk through ``Function.buffer()``.
+How it runs: the closed loop over one control period (controller, saturation, RK4 steps) is one
+CasADi function, generated to C together with a small C loop (:mod:`mheli_sym.sim_driver`) over the
+periods of a run and over the runs of a batch, and called once per run through ctypes. The open loop
+(:meth:`Simulator.run`) and the interpreter fallback (no compiler) cut a run into chunks of 1000,
+100, 10 and 1 periods (CasADi ``mapaccum``) called through ``Function.buffer()``.
 """
 
 from __future__ import annotations
@@ -35,13 +38,7 @@ import casadi as ca
 import numpy as np
 
 from .codegen import c_prefix, rk4_expr
-from .compiled import (
-    DEFAULT_FLAGS,
-    FastCall,
-    compile_functions,
-    openmp_threads_source,
-    quiet_stderr,
-)
+from .compiled import DEFAULT_FLAGS, FastCall, compile_functions
 from .errors import CodegenError
 from .sim_controllers import (
     Controller,
@@ -500,7 +497,8 @@ class ClosedLoop:
         disturbances : None, one scenario/array for all runs, or a list of B of them.
         parameters : None, (n_p,) or (B, n_p) parameter sets (``parameters=True`` simulators).
         noise, seed : as in :meth:`simulate`; run b uses seed ``seed + b``.
-        threads : OpenMP threads of the compiled batch call; block : runs per compiled call.
+        threads : OpenMP threads of the compiled batch call.
+        block : runs per call in the interpreter fallback (the compiled path runs all at once).
         store : ``"all"`` (trajectories) or ``"final"`` (final states only, less memory).
 
         Returns
@@ -549,9 +547,7 @@ class ClosedLoop:
         Xall = np.empty((B, S + 1, s.n)) if store == "all" else None
         Uall = np.empty((B, S, s.nu)) if store == "all" else None
         xfin = np.array(X0, dtype=float)
-        fast, setter, _ = self._batch_library(bl)
-        if setter is not None:
-            setter(max(1, int(threads)))
+        fast = self._batch_library(bl)
         for fc in fast.values():
             fc.inputs[4][...] = 0.0
         seconds = 0.0
@@ -623,30 +619,10 @@ class ClosedLoop:
                            state_names=s.state_names, input_names=s.input_names,
                            disturbance_names=s.disturbance_names, seconds=seconds)
 
-    def _batch_library(self, bl: int) -> tuple[dict[int, FastCall], Any, Any]:
-        """Library of the chunk functions mapped over ``bl`` runs, parallel with OpenMP."""
+    def _batch_library(self, bl: int) -> dict[int, FastCall]:
+        """Interpreter fallback: the chunk functions mapped over ``bl`` runs (serial CasADi map)."""
         if bl not in self._maps:
-            s = self.sim
-            # idle OpenMP workers sleep instead of spinning (read by libgomp when the library loads)
-            os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
-            with quiet_stderr():  # CasADi's VM lacks OpenMP and says so; the generated C has it
-                maps = [f.map(f"bcl_{f.name()[3:]}", "openmp", bl, [], []) for f in self._chunk_functions]
-            name = f"{s.prefix}_clb"
-            helper = openmp_threads_source(name)
-            flags = tuple(s._build["flags"] or ("-O1",))
-            build = dict(s._build, flags=(*flags, "-fopenmp"))
-            try:
-                lib = compile_functions(maps, name, warn_stacklevel=3, extra_source=helper, **build)
-            except CodegenError:  # compiler without OpenMP: serial maps
-                build["flags"] = flags
-                lib = compile_functions(maps, name, warn_stacklevel=3, extra_source=helper, **build)
-            setter = None
-            if not lib.info.interpreted:
-                import ctypes
-
-                setter = getattr(ctypes.CDLL(lib.info.path), f"{name}_set_threads")
-                setter.argtypes, setter.restype = [ctypes.c_int], ctypes.c_int
-            self._maps[bl] = ({K: FastCall(lib[f"bcl_{K}"]) for K in CHUNKS}, setter, lib.info)
+            self._maps[bl] = {int(f.name()[3:]): FastCall(f.map(bl)) for f in self._chunk_functions}
         return self._maps[bl]
 
 

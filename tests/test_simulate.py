@@ -285,7 +285,16 @@ def test_no_compiler_falls_back_to_interpreter_with_warning(model, op, sim, monk
                                atol=1e-12)
     with pytest.warns(RuntimeWarning, match="no C compiler"):
         loop = slow.closed_loop(lqr_hover_controller(model, op), op=op)
-    assert loop.simulate(0.02, op=op).info["compiled"] is False
+    one = loop.simulate(0.02, op=op, disturbance=Sine("dq", kd=2, wd=3))
+    assert one.info["compiled"] is False
+    batch = loop.simulate_batch(0.02, x0=np.tile(np.array(op.x), (3, 1)), disturbances=Sine("dq", kd=2, wd=3),
+                                block=2)  # interpreter fallback: serial map in blocks of 2 runs
+    for b in range(3):
+        assert_close(batch.x[b], one.x, 1e-12)
+    monkeypatch.delenv("CC")
+    compiled = sim.closed_loop(lqr_hover_controller(model, op), op=op).simulate(
+        0.02, op=op, disturbance=Sine("dq", kd=2, wd=3))
+    assert_close(one.x, compiled.x, 1e-12)
     with pytest.warns(RuntimeWarning, match=r"disabled \(cc=False\)"):
         compile_functions([model.dynamics], "nocc", cc=False)
 
