@@ -166,6 +166,10 @@ def solve(problem: cp.Problem, stage: str, solver: str, log: SolveLog, time_limi
     opts: dict[str, Any] = {}
     if solver == "CLARABEL":
         opts["accept_unknown"] = True
+        if stage != "gamma_min":
+            # interior points, not optima, are wanted after the gamma minimisation: the verification
+            # decides, so moderate tolerances save iterations on the large SDPs
+            opts.update(tol_gap_abs=1e-7, tol_gap_rel=1e-7, tol_feas=1e-7)
         if time_limit is not None:
             opts["time_limit"] = float(max(time_limit, 0.1))
     elif solver == "SCS":
@@ -334,6 +338,7 @@ def controller_lmi(P: GeneralizedPlant, X: np.ndarray, gamma: float, solver: str
 
     Stage 1 minimises the largest eigenvalue s of the LMI (with a generous bound on ||Theta||);
     stage 2 minimises ||Theta||_F keeping half that margin (small gains, well-conditioned K).
+    (The same two stages are used by :func:`controller_lmi_cv`, stage 2 optional there.)
 
     Returns
     -------
@@ -387,8 +392,8 @@ def controller_lmi(P: GeneralizedPlant, X: np.ndarray, gamma: float, solver: str
 
 
 def controller_lmi_cv(P: GeneralizedPlant, R: np.ndarray, S: np.ndarray, gamma: float, solver: str,
-                      log: SolveLog, time_limit: float | None,
-                      verbose: bool) -> tuple[np.ndarray | None, str, float]:
+                      log: SolveLog, time_limit: float | None, verbose: bool,
+                      minimise_gain: bool = True) -> tuple[np.ndarray | None, str, float]:
     """Full-order controller from fixed (R, S) by the linearising change of variables.
 
     With ``X = S``, ``Y = R`` (so ``(Xcl)_11 = S``, ``(Xcl^-1)_11 = R``) the closed-loop bounded-real
@@ -440,7 +445,7 @@ def controller_lmi_cv(P: GeneralizedPlant, R: np.ndarray, S: np.ndarray, gamma: 
         return None, status, np.inf
     s1 = float(s.value)
     vals = [np.asarray(v.value) for v in (Ah, Bh, Ch, Dh)]
-    if s1 < 0:
+    if s1 < 0 and minimise_gain:
         tau = cp.Variable()
         prob2 = cp.Problem(cp.Minimize(tau), [_sym(L) << 0.5 * s1 * np.eye(size), vars_norm <= tau])
         status2 = solve(prob2, "controller_min", solver, log, time_limit, verbose)

@@ -194,7 +194,9 @@ def _prepare(P0: GeneralizedPlant, plans: list[dict[str, Any]], index: int, prep
         ctx["gamma_mins"].append({"plan": index, "gamma": rs.gamma, "status": rs.status})
         base_raw = rs
     gamma_best = base_raw.gamma if base_raw.status == "optimal" else np.inf
-    if plan["lmi_balance"] or base_raw.status != "optimal":
+    # the refinement of an inaccurate optimum costs a full SDP in less favourable coordinates: only
+    # on small plants (on large ones the inaccurate value is kept; the verification still decides)
+    if plan["lmi_balance"] or (base_raw.status != "optimal" and Ps.nx <= 12):
         Tb = ga.lmi_balancing(base_raw.R, base_raw.S)
         Pb = ga.transform_states(Ps, Tb)
         prb = ga.projections(Pb)
@@ -228,8 +230,10 @@ def _reconstruct(plant: GeneralizedPlant, prep: Any, plan: dict[str, Any], bo: f
     if isinstance(cond, str):
         return f"condition {plan} backoff {bo:g}: {cond}"
     k = Ps.nx
+    # the gain-minimising second stage costs one more large SDP: only on small plants
     theta, status, margin = ga.controller_lmi_cv(Ps, cond.R, cond.S, g2, plan["solver"], log,
-                                                 deadline - time.perf_counter(), verbose)
+                                                 deadline - time.perf_counter(), verbose,
+                                                 minimise_gain=Ps.nx <= 12)
     if theta is None or margin >= 0:
         # reduced order (rank(I - RS) < n) or failed: the closed-loop Lyapunov matrix route
         X = ga.closed_loop_lyapunov(cond.R, cond.S)

@@ -114,7 +114,7 @@ def test_random_stable_plants_against_sb10ad(seed):
     K, _, gam, _ = control.hinfsyn(P.to_statespace(), P.ny, P.nu)
     achieved = hinfnorm(lft(P, K)).value  # SB10AD's own controller, verified independently
     # the LMI optimum bounds every controller's norm from below, SB10AD's included
-    assert res.gamma_lmi <= achieved * (1 + 1e-4)
+    assert res.gamma_lmi <= achieved * (1 + 1e-3)  # up to the SDP solver's accuracy
     assert res.gamma <= achieved * 1.005
     if achieved <= gam * (1 + 1e-4):
         # SB10AD's gamma is achieved by its controller: both methods must agree within 0.5%

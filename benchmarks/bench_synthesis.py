@@ -1,0 +1,217 @@
+"""Benchmark of the LMI H-infinity synthesis against slycot's SB10AD, and of hinfnorm against AB13DD.
+
+Run ``/work/venv/bin/python benchmarks/bench_synthesis.py [--quick] [--no-paper]``.
+
+Table 1: ``synthesis.hinfsyn_lmi`` vs SB10AD (python-control ``hinfsyn``) on the reference problems of
+the synthesis issue (S&P Ex. 2.11 and its stiff variant, Ex. 3.8 with three weights, python-control's
+robust-test plant, seeded random regular plants) and, if ``mheli_sym.designs`` is present, on the
+paper's attitude loop-shaping problem (the shaped plant ``Gs`` of ``design_hinf`` at hover, posed as
+the four-block problem ``||[I; K](I - Gs K)^-1 [I, Gs]||``, whose optimum is the Glover-McFarlane
+``gamma_min``). Columns: LMI optimum, verified closed-loop norm, time; SB10AD's gamma, the norm its
+controller actually achieves (verified by ``hinfnorm``), time; the time ratio of the same run.
+Table 2: ``hinfnorm_rows()`` of ``benchmarks/_hinfnorm_bench.py`` (hinfnorm vs AB13DD).
+Results: ``benchmarks/results/synthesis.json`` (atomic write). Machine load is printed.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import pathlib
+import sys
+import tempfile
+import time
+import warnings
+from collections.abc import Callable
+from typing import Any
+
+import control
+import numpy as np
+
+REPO = pathlib.Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(REPO))
+sys.path.insert(0, str(REPO / "benchmarks"))
+
+from synthesis.errors import SynthesisError  # noqa: E402
+from synthesis.hinf_lmi import hinfsyn_lmi  # noqa: E402
+from synthesis.norms import hinfnorm  # noqa: E402
+from synthesis.plant import GeneralizedPlant, augw, lft  # noqa: E402
+
+s = control.tf([1, 0], [1])
+
+
+def _sp_211() -> GeneralizedPlant:
+    g = 200 / (10 * s + 1) / (0.05 * s + 1) ** 2
+    return augw(g, (s / 1.5 + 10) / (s + 1e-3), 1)
+
+
+def _sp_211_stiff() -> GeneralizedPlant:
+    g = 200 / (10 * s + 1) / (0.05 * s + 1) ** 2
+    return augw(g, (s / np.sqrt(1.5) + 10) ** 2 / (s + 1e-3) ** 2, 1)
+
+
+def _sp_38(wb1: float, wb2: float) -> Callable[[], GeneralizedPlant]:
+    def build() -> GeneralizedPlant:
+        den = [0.2, 1.2, 1]
+        g = control.ss(control.tf([[[1], [1]], [[2, 1], [2]]], [[den, den], [den, den]]))
+        w = [control.ss((s / 1.5 + wb) / (s + wb * 1e-4)) for wb in (wb1, wb2)]
+        return augw(g, control.append(*w), control.ss([], [], [], np.eye(2)))
+
+    return build
+
+
+def _robust_test() -> GeneralizedPlant:
+    return GeneralizedPlant.from_statespace(control.ss(-1, [[1, 1]], [[1], [1]], [[0, 1], [1, 0]]), 1, 1)
+
+
+def _random(seed: int, n: int = 6) -> Callable[[], GeneralizedPlant]:
+    def build() -> GeneralizedPlant:
+        rng = np.random.default_rng(seed)
+        A = rng.standard_normal((n, n))
+        A -= (max(np.linalg.eigvals(A).real.max(), 0) + 0.1) * np.eye(n)
+        B = rng.standard_normal((n, 3))
+        C = rng.standard_normal((3, n))
+        return GeneralizedPlant.from_blocks(A, B[:, :2], B[:, 2:], C[:2], C[2:], 0.1 * rng.standard_normal((2, 2)),
+                                            [[0.0], [1.0]], [[0.0, 1.0]])
+
+    return build
+
+
+def four_block_plant(Gs: control.StateSpace) -> GeneralizedPlant:
+    """Generalized plant of ``||[I; K](I - Gs K)^-1 [I, Gs]||`` (positive feedback ``u = K y``)."""
+    A, B, C, D = (np.asarray(M, dtype=float) for M in (Gs.A, Gs.B, Gs.C, Gs.D))
+    p, m = C.shape[0], B.shape[1]
+    return GeneralizedPlant.from_blocks(
+        A, np.hstack([np.zeros((A.shape[0], p)), B]), B, np.vstack([C, np.zeros((m, A.shape[0]))]), C,
+        D11=np.block([[np.eye(p), D], [np.zeros((m, p + m))]]), D12=np.vstack([D, np.eye(m)]),
+        D21=np.hstack([np.eye(p), D]), D22=D,
+    )  # fmt: skip
+
+
+REFERENCES: list[tuple[str, Callable[[], GeneralizedPlant], float | None]] = [
+    ("S&P 2.11", _sp_211, 1.366),
+    ("S&P 2.11 stiff", _sp_211_stiff, 2.2083),
+    ("S&P 3.8 (1)", _sp_38(0.25, 0.25), 2.7955),
+    ("S&P 3.8 (2)", _sp_38(0.25, 25.0), 2.9162),
+    ("S&P 3.8 (3)", _sp_38(25.0, 0.25), 6.7228),
+    ("robust_test", _robust_test, 0.0),
+    ("random 1", _random(1), None),
+    ("random 2", _random(2), None),
+    ("random 3", _random(3), None),
+]
+
+
+def synthesis_row(name: str, P: GeneralizedPlant, published: float | None, time_limit: float) -> dict[str, Any]:
+    row: dict[str, Any] = {"problem": name, "nx": P.nx, "published": published}
+    t0 = time.perf_counter()
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", UserWarning)
+            res = hinfsyn_lmi(P, time_limit=time_limit, certify=False)
+        row.update(lmi_gamma_opt=res.gamma_lmi, lmi_gamma=res.gamma, lmi_status="verified")
+    except SynthesisError as exc:
+        row.update(lmi_status=f"{type(exc).__name__}: {str(exc)[:80]}")
+    row["lmi_time_s"] = time.perf_counter() - t0
+    try:
+        import slycot  # noqa: F401
+    except ImportError:
+        row["sb10ad_status"] = "slycot not installed"
+        return row
+    t0 = time.perf_counter()
+    try:
+        K, _, gam, _ = control.hinfsyn(P.to_statespace(), P.ny, P.nu)
+        row["sb10ad_time_s"] = time.perf_counter() - t0
+        row["sb10ad_gamma"] = float(gam)
+        cl = lft(P, K)
+        stable = bool(np.all(cl.poles().real < 0))
+        row["sb10ad_achieved"] = float(hinfnorm(cl).value) if stable else None
+        row["sb10ad_status"] = "ok" if stable else "unstable closed loop"
+    except Exception as exc:  # noqa: BLE001 - SB10AD raises many kinds; report, never hide
+        row["sb10ad_time_s"] = time.perf_counter() - t0
+        row["sb10ad_status"] = f"{type(exc).__name__}: {str(exc)[:60]}"
+    if row.get("sb10ad_time_s") and row.get("lmi_time_s"):
+        row["time_ratio_lmi_sb10ad"] = row["lmi_time_s"] / row["sb10ad_time_s"]
+    return row
+
+
+def paper_rows(time_limit: float) -> list[dict[str, Any]]:
+    """The paper's attitude loop-shaping problem (needs mheli_sym.designs)."""
+    try:
+        from mheli_sym.airframe import load_airframe, reference_airframe_path
+        from mheli_sym.designs import design_hinf
+        from mheli_sym.model import UniversalModel
+    except ImportError as exc:
+        return [{"problem": "paper attitude", "lmi_status": f"skipped: {exc}"}]
+    model = UniversalModel(load_airframe(reference_airframe_path()))
+    hover = model.trim_hover()
+    rows = []
+    for method in ("riccati", "lmi"):
+        t0 = time.perf_counter()
+        try:
+            d = design_hinf(model, op=hover, method=method)
+            rows.append({"problem": f"paper design_hinf ({method})", "nx": d.Gs.nstates,
+                         "lmi_gamma_opt": d.gamma_min, "lmi_gamma": d.gamma, "lmi_status": "ok",
+                         "lmi_time_s": time.perf_counter() - t0})
+        except Exception as exc:  # noqa: BLE001 - another engineer's module: report, never hide
+            rows.append({"problem": f"paper design_hinf ({method})", "lmi_status": f"{type(exc).__name__}: {exc}"[:90],
+                         "lmi_time_s": time.perf_counter() - t0})
+    d = design_hinf(model, op=hover)
+    row = synthesis_row("paper four-block (Gs)", four_block_plant(d.Gs), d.gamma_min, time_limit)
+    rows.append(row)
+    return rows
+
+
+def _fmt(v: Any) -> str:
+    if v is None:
+        return "-"
+    if isinstance(v, float):
+        return f"{v:.5g}"
+    return str(v)
+
+
+def _atomic_write(path: pathlib.Path, text: str) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name, suffix=".tmp")
+    with os.fdopen(fd, "w") as fh:
+        fh.write(text)
+    os.replace(tmp, path)
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", help="fewer hinfnorm repetitions")
+    ap.add_argument("--no-paper", action="store_true", help="skip the paper's attitude problem")
+    ap.add_argument("--time-limit", type=float, default=30.0, help="hinfsyn_lmi budget per problem [s]")
+    args = ap.parse_args(argv)
+    load0 = os.getloadavg()
+    rows = [synthesis_row(name, build(), pub, args.time_limit) for name, build, pub in REFERENCES]
+    if not args.no_paper:
+        rows += paper_rows(args.time_limit)
+    cols = ("problem", "nx", "published", "lmi_gamma_opt", "lmi_gamma", "lmi_time_s", "sb10ad_gamma",
+            "sb10ad_achieved", "sb10ad_time_s", "time_ratio_lmi_sb10ad", "lmi_status", "sb10ad_status")
+    print(f"LMI synthesis (hinfsyn_lmi) vs SB10AD  [load average at start: {load0[0]:.2f} {load0[1]:.2f} "
+          f"{load0[2]:.2f}, {os.cpu_count()} cpus]")
+    print(" | ".join(cols))
+    for r in rows:
+        print(" | ".join(_fmt(r.get(c)) for c in cols))
+    hinf_rows: list[dict[str, Any]] = []
+    try:
+        from _hinfnorm_bench import hinfnorm_rows
+    except ImportError as exc:
+        print(f"\nhinfnorm table skipped: {exc}")
+    else:
+        hinf_rows = hinfnorm_rows(quick=args.quick)
+        print("\nhinfnorm vs AB13DD")
+        if hinf_rows:
+            keys = list(hinf_rows[0])
+            print(" | ".join(keys))
+            for r in hinf_rows:
+                print(" | ".join(_fmt(r.get(k)) for k in keys))
+    out = {"synthesis": rows, "hinfnorm": hinf_rows, "loadavg_start": load0, "loadavg_end": os.getloadavg()}
+    _atomic_write(REPO / "benchmarks" / "results" / "synthesis.json", json.dumps(out, indent=1, default=str))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

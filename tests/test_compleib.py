@@ -1,0 +1,54 @@
+"""COMPleib plants (data/compleib, Leibfritz 2004) through synthesis.hinfsyn_lmi.
+
+HE1, AC4, DIS2 are where a naive Gahinet-Apkarian implementation with cvxpy + Clarabel reported solver
+failure (issue 6); AC1 has D12 without full column rank (SB10AD refuses it) and optimal gamma 0;
+HE2, AC11, HE1, DIS2 are plants on which SB10AD gave no answer within 8-20 s; AC4 and HE5 are solved
+by SB10AD (recorded gamma in data/compleib/sb10ad_reference.json, achieved by its own controller to
+1e-8, checked when the file was made). The whole benchmark is benchmarks/bench_compleib.py.
+"""
+
+from __future__ import annotations
+
+import json
+import warnings
+
+import numpy as np
+import pytest
+from conftest import COMPLEIB
+
+from synthesis.hinf_lmi import hinfsyn_lmi
+from synthesis.norms import hinfnorm
+from synthesis.plant import GeneralizedPlant, lft
+
+PLANTS = json.loads((COMPLEIB / "plants.json").read_text())
+REFERENCE = json.loads((COMPLEIB / "sb10ad_reference.json").read_text())
+
+
+def _plant(name: str) -> GeneralizedPlant:
+    d = PLANTS[name]
+    return GeneralizedPlant.from_blocks(d["A"], d["B1"], d["B2"], d["C1"], d["C2"], d["D11"], d["D12"],
+                                        d["D21"])
+
+
+@pytest.mark.parametrize("name", ["HE1", "AC4", "DIS2", "AC1", "HE2", "AC11", "HE5"])
+def test_compleib_plant_verified(name):
+    P = _plant(name)
+    ref = REFERENCE[name]
+    assert (P.nx, P.nw, P.nu, P.nz, P.ny) == (ref["nx"], ref["nw"], ref["nu"], ref["nz"], ref["ny"])
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", UserWarning)  # cvxpy's "solution may be inaccurate" on retries
+        res = hinfsyn_lmi(P, time_limit=60, certify=False)
+    cl = lft(P, res.K)  # recomputed here, independently of res.closed_loop
+    assert np.all(cl.poles().real < 0)
+    norm = hinfnorm(cl).value
+    assert norm == pytest.approx(res.gamma, rel=1e-6)
+    assert norm <= res.gamma_lmi * 1.02
+    if ref["sb10ad_gamma"] is not None:
+        assert res.gamma == pytest.approx(ref["sb10ad_gamma"], rel=5e-3)
+        # the LMI optimum is a lower bound on any controller's norm, up to the SDP solver's accuracy
+        assert res.gamma_lmi <= ref["sb10ad_gamma"] * (1 + 1e-3)
+
+
+def test_compleib_ac1_rank_deficient_d12():
+    P = _plant("AC1")
+    assert np.linalg.matrix_rank(P.D12) < P.nu  # SB10AD's assumption A2 fails; the LMIs need none
