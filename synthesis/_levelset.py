@@ -33,7 +33,7 @@ import scipy.linalg as sla
 from .errors import SynthesisError
 
 _lp = sla.lapack
-_dgeev, _zgesv, _zgesdd = _lp.dgeev, _lp.zgesv, _lp.zgesdd
+_dgeev, _zgesv, _zgesdd, _dgesv = _lp.dgeev, _lp.zgesv, _lp.zgesdd, _lp.dgesv
 _zgetrf, _zgetrs, _zgecon, _zgeev = _lp.zgetrf, _lp.zgetrs, _lp.zgecon, _lp.zgeev
 
 MAX_ITERATIONS = 100
@@ -44,6 +44,12 @@ _REFINE_STARTS = 2
 # modal (eigenvector) evaluation of G is used when cond_1(V) is below this (estimated by zgecon)
 _MODAL_COND = 1e8
 _ZGEEV_MAX = 10
+# below this many frequencies a batched SVD is cheaper than the Gram formulas for min(p, m) >= 3
+_SVD_MAX_STACK = 12
+# up to this many frequencies, sigma_max of small matrices is computed in plain Python
+_PY_MAX_STACK = 4
+# at most this many refinements of a peak by successive parabolas (:func:`_peak`)
+_POLISH_STEPS = 3
 # Hamiltonians up to this order have their eigenvalues screened in plain Python (cheaper than NumPy calls)
 _SCREEN_PY_MAX = 48
 
@@ -102,22 +108,72 @@ def _smax(G: np.ndarray) -> float:
 
 
 def _smax_stack(G: np.ndarray) -> np.ndarray:
-    """Largest singular value of each ``G[i]`` (shape (K, p, m)), shape (K,); formulas of :func:`_smax`."""
+    """Largest singular value of each ``G[i]`` (shape (K, p, m)), shape (K,); formulas of :func:`_smax`.
+
+    A few small matrices (``K <= 4`` with ``min(p, m) <= 2``, ``K <= 2`` with ``min(p, m) = 3``) are done
+    in plain Python (:func:`_smax_py`),
+    which costs less than the NumPy calls.
+    """
     K, p, m = G.shape
-    if p == 1 or m == 1:
+    k = min(p, m)
+    if (K <= _PY_MAX_STACK and k <= 2 or K <= 2 and k == 3) and max(p, m) <= 6:
+        return np.array([_smax_py(Gi, p > m) for Gi in G.tolist()])
+    if k == 1:
         Y = G.reshape(K, p * m)
         return np.sqrt((Y * Y.conj()).real.sum(axis=1))
-    if p == 2 or m == 2:
+    if k == 2:
         X = G if m == 2 else np.swapaxes(G, 1, 2)
         Gm = np.swapaxes(X.conj(), 1, 2) @ X
         a, d, b = Gm[:, 0, 0].real, Gm[:, 1, 1].real, Gm[:, 0, 1]
         h = 0.5 * (a - d)
         return np.sqrt(0.5 * (a + d) + np.sqrt(h * h + (b * b.conj()).real))
+    if k == 3 and K > _SVD_MAX_STACK:
+        X = G if m <= p else np.swapaxes(G, 1, 2)
+        return np.sqrt(_lmax3(np.swapaxes(X.conj(), 1, 2) @ X))  # Gram matrix, (K, 3, 3)
+    if K <= _SVD_MAX_STACK:
+        return np.linalg.svd(G, compute_uv=False)[:, 0]
     X = G if m <= p else np.swapaxes(G, 1, 2)
     Gm = np.swapaxes(X.conj(), 1, 2) @ X  # Gram matrix, (K, k, k) with k = min(p, m)
-    if min(p, m) == 3:
-        return np.sqrt(_lmax3(Gm))
     return np.sqrt(np.maximum(np.linalg.eigvalsh(Gm)[:, -1], 0.0))
+
+
+def _smax_py(rows: list, tall: bool) -> float:
+    """Largest singular value of a small matrix given as nested lists (``min(p, m) <= 3``).
+
+    The Gram matrix of the short side (rows if ``p <= m``, columns if ``tall``) and the closed forms
+    of its largest eigenvalue: 1 x 1 trivially, 2 x 2 as in :func:`_smax`, 3 x 3 trigonometric as in
+    :func:`_lmax3`.
+    """
+    vecs = list(zip(*rows, strict=True)) if tall else rows
+    k = len(vecs)
+    if k == 1:
+        return math.sqrt(sum(z.real * z.real + z.imag * z.imag for z in vecs[0]))
+    if k == 2:
+        a = d = 0.0
+        b = 0j
+        for x, y in zip(vecs[0], vecs[1], strict=True):
+            a += x.real * x.real + x.imag * x.imag
+            d += y.real * y.real + y.imag * y.imag
+            b += x * y.conjugate()
+        h = 0.5 * (a - d)
+        return math.sqrt(0.5 * (a + d) + math.sqrt(h * h + b.real * b.real + b.imag * b.imag))
+    a = b = c = 0.0
+    d = e = f = 0j
+    for x, y, z in zip(vecs[0], vecs[1], vecs[2], strict=True):
+        a += x.real * x.real + x.imag * x.imag
+        b += y.real * y.real + y.imag * y.imag
+        c += z.real * z.real + z.imag * z.imag
+        d += x * y.conjugate()
+        e += y * z.conjugate()
+        f += x * z.conjugate()
+    q = (a + b + c) / 3.0
+    a, b, c = a - q, b - q, c - q
+    dd, ee, ff = abs(d) ** 2, abs(e) ** 2, abs(f) ** 2
+    p2 = (a * a + b * b + c * c + 2.0 * (dd + ee + ff)) / 6.0
+    det = a * b * c + 2.0 * (d * e * f.conjugate()).real - a * ee - b * ff - c * dd
+    p = math.sqrt(p2)
+    r = min(max(0.5 * det / (p2 * p + 1e-300), -1.0), 1.0)
+    return math.sqrt(max(q + 2.0 * p * math.cos(math.acos(r) / 3.0), 0.0))
 
 
 def _lmax3(M: np.ndarray) -> np.ndarray:
@@ -247,82 +303,100 @@ def local_peaks(resp: Response, w0: np.ndarray, width: np.ndarray, steps: int = 
     return best_w, best_g
 
 
-def _best_with_parabola(resp: Response, w: np.ndarray, h: np.ndarray) -> tuple[float, float]:
-    """Best point among ``w`` and the vertices of parabolas through ``w - h, w, w + h``.
+def _peak(resp: Response, w: np.ndarray, h: np.ndarray, tol: float) -> tuple[float, float]:
+    """Best peak near the points ``w``: three-point parabolas, then successive parabolas around the best.
 
-    One vectorised evaluation of the ``3 len(w)`` points (``h = 0`` or ``w - h < 0``: no parabola);
-    the vertex of the best sampled triple is evaluated exactly and returned if it is at least as good
-    as the best sampled point, else that point is. Returns ``(frequency, exact sigma_max)``: an
-    attained singular value, never below (up to rounding) the best sampled value. Only accelerates
-    the level-set iteration.
+    The ``3 len(w)`` points ``w, w - h, w + h`` are evaluated at once (``h = 0`` or ``w < h``: no
+    parabola); around the best triple the vertex of the parabola through it is taken as the centre of
+    a new triple of half-width ``h / 8``, and so on, until the parabola's maximum promises (or a step
+    gives) less than ``tol / 2`` relative gain, or after :data:`_POLISH_STEPS` steps (each one
+    vectorised evaluation). The
+    best point seen is evaluated exactly: returns ``(frequency, exact sigma_max)``, an attained
+    singular value. This only accelerates the level-set iteration (a peak found within ``tol`` of the
+    norm saves a Hamiltonian eigenvalue problem); it never certifies anything.
     """
     K = len(w)
     h = np.where((w >= h) & (h > 0), h, 0.0)
     g = resp.many(np.concatenate([w, w - h, w + h])).reshape(3, K)
-    flat = int(g.argmax())
-    j, i = divmod(flat, K)
-    g_best = float(g[j, i])
+    j, i = divmod(int(g.argmax()), K)
+    wc, hc = float(w[i]), float(h[i])
     gv, gl, gr = float(g[0, i]), float(g[1, i]), float(g[2, i])
-    wi, hi = float(w[i]), float(h[i])
-    curv = gl - 2.0 * gv + gr
-    if hi > 0 and curv < 0:
-        wv = wi + 0.5 * hi * (gl - gr) / curv
-        if abs(wv - wi) <= 2.0 * hi:
-            ge = resp.exact(wv)
-            if ge >= g_best:
-                return wv, ge
-    wb = wi + (0.0, -hi, hi)[j]
-    return wb, resp.exact(wb)
+    w_best, g_best = wc + (0.0, -hc, hc)[j], float(g[j, i])
+    for step in range(_POLISH_STEPS + 1):
+        curv = gl - 2.0 * gv + gr
+        if not (hc > 0 and curv < 0):
+            break
+        wv = wc + 0.5 * hc * (gl - gr) / curv
+        if abs(wv - wc) > 2.0 * hc:
+            break
+        # the parabola's maximum gv - (gr - gl)^2 / (8 curv): stop if it promises no gain above tol / 2
+        if gv - (gr - gl) ** 2 / (8.0 * curv) - g_best <= 0.5 * tol * g_best:
+            break
+        hc *= 0.125
+        last = step == _POLISH_STEPS or not (0.0 < hc < wv)
+        pts = np.array([wv]) if last else np.array([wv, wv - hc, wv + hc])
+        g3 = resp.many(pts).tolist()
+        previous = g_best
+        if g3[0] > g_best:
+            w_best, g_best = wv, g3[0]
+        if last:
+            break
+        if g3[1] > g_best:
+            w_best, g_best = wv - hc, g3[1]
+        if g3[2] > g_best:
+            w_best, g_best = wv + hc, g3[2]
+        if g_best - previous <= 0.5 * tol * g_best:
+            break
+        wc, gv, gl, gr = wv, g3[0], g3[1], g3[2]
+    return w_best, resp.exact(w_best)
 
 
 def hamiltonian_factory(A, B, C, D):
-    """Return ``H(gamma)`` of eq. (3) of [1] (``gamma > sigma_max(D)``), shape (2n, 2n), Fortran order.
+    """Return ``H(gamma)`` of eq. (3) of [1] (``gamma > sigma_max(D)``), shape (2n, 2n), Fortran order::
 
-    The gamma-independent parts are precomputed through the SVD ``D = U diag(s) W'`` (``R^-1 = W
-    diag(1/(s^2 - gamma^2)) W'``, ``S^-1 = U diag(1/(s^2 - gamma^2)) U'``): ``H(gamma) = H0 + T c(gamma)``
-    with the rank-one terms of each singular direction stacked in ``T`` and the coefficients
-    ``c = (s_i r_i, -gamma r_i, gamma q_j)``, ``r = 1/(s_m^2 - gamma^2)``, ``q = 1/(s_p^2 - gamma^2)``.
-    For ``D = 0``: ``H = [[A, B B' / gamma], [-C' C / gamma, -A']]``.
+        H = [[A - B R^-1 D' C,   -gamma B R^-1 B'],
+             [gamma C' S^-1 C,  -A' + C' D R^-1 B']],   R = D'D - gamma^2 I,  S = DD' - gamma^2 I.
+
+    The gamma-independent products are precomputed; each call solves with ``R`` and ``S`` (LAPACK
+    ``dgesv``, m x m and p x p), so a single call (the usual case once the peak is polished) costs
+    little more than assembling the blocks. For ``D = 0``: ``H = [[A, B B' / gamma], [-C' C / gamma, -A']]``.
     """
     n = A.shape[0]
     p, m = D.shape
-    H0 = np.zeros((2 * n, 2 * n), order="F")
-    H0[:n, :n] = A
-    H0[n:, n:] = -A.T
+    mAt = -A.T
     if not np.any(D):
-        N = np.zeros((2 * n, 2 * n), order="F")
-        N[:n, n:] = B @ B.T
-        N[n:, :n] = -(C.T @ C)
+        BBt, CtC = B @ B.T, C.T @ C
 
         def ham0(gamma: float) -> np.ndarray:
-            return H0 + N * (1.0 / gamma)
+            H = np.empty((2 * n, 2 * n), order="F")
+            H[:n, :n] = A
+            H[:n, n:] = BBt * (1.0 / gamma)
+            H[n:, :n] = CtC * (-1.0 / gamma)
+            H[n:, n:] = mAt
+            return H
 
         return ham0
-    U, sv, Wt, info = _lp.dgesdd(D)
-    if info != 0:  # pragma: no cover - dgesdd convergence failure
-        U, sv, Wt = np.linalg.svd(D)
-    r_ = len(sv)
-    s_m = np.zeros(m)
-    s_m[:r_] = sv
-    s_p = np.zeros(p)
-    s_p[:r_] = sv
-    Bw = B @ Wt.T  # B W: columns b_i
-    SC = U.T @ C  # U' C: rows c_j
-    # H11 = A - sum_i r_i s_i b_i c_i' (i < min(p, m)),  H12 = -gamma sum_i r_i b_i b_i',
-    # H21 = gamma sum_j q_j c_j' c_j,  H22 = -H11'
-    T = np.zeros((2 * n, 2 * n, 2 * m + p), order="F")
-    T[:n, :n, :r_] = -(Bw[:, None, :r_] * SC[:r_].T[None, :, :])  # -b_i c_i'
-    T[n:, n:, :r_] = SC[:r_].T[:, None, :] * Bw[None, :, :r_]  # c_i b_i'
-    T[:n, n:, m:2 * m] = Bw[:, None, :] * Bw[None, :, :]  # b_i b_i'
-    T[n:, :n, 2 * m:] = SC.T[:, None, :] * SC.T[None, :, :]  # c_j' c_j
-    T2 = T.reshape(4 * n * n, 2 * m + p, order="F")
-    sq = np.concatenate([s_m, s_m, s_p]) ** 2
-    fixed = np.concatenate([s_m, np.zeros(m + p)])
-    sign = np.array([0.0] * m + [-1.0] * m + [1.0] * p)
+    DtD, DDt = D.T @ D, D @ D.T
+    rhs = np.hstack([D.T @ C, B.T])  # [D'C, B'], (m, 2n)
+    dm, dp = slice(None, None, m + 1), slice(None, None, p + 1)
 
     def ham(gamma: float) -> np.ndarray:
-        c = (fixed + gamma * sign) / (sq - gamma * gamma)
-        return H0 + (T2 @ c).reshape(2 * n, 2 * n, order="F")
+        g2 = gamma * gamma
+        R = DtD.copy()
+        R.flat[dm] -= g2
+        S = DDt.copy()
+        S.flat[dp] -= g2
+        _, _, X, info = _dgesv(R, rhs)
+        _, _, Y, info2 = _dgesv(S, C)
+        if info != 0 or info2 != 0:
+            raise SynthesisError(f"hinfnorm: gamma = {gamma:.6g} is a singular value of D (R or S singular)")
+        H = np.empty((2 * n, 2 * n), order="F")
+        H11 = A - B @ X[:, :n]
+        H[:n, :n] = H11
+        H[:n, n:] = (B @ X[:, n:]) * (-gamma)
+        H[n:, :n] = (C.T @ Y) * gamma
+        H[n:, n:] = -H11.T
+        return H
 
     return ham
 
@@ -394,7 +468,7 @@ def level_set(A, B, C, D, tol: float, lam, V) -> tuple[float, float, float, floa
         half = 0.5 * np.abs(lu.real)
         cands = np.concatenate([[0.0], mag[up], lu.imag])
         widths = np.concatenate([[0.0], half, half])
-        w_peak, gamma_lb = _best_with_parabola(resp, cands, widths)
+        w_peak, gamma_lb = _peak(resp, cands, widths, tol)
     if sig_d >= gamma_lb:
         gamma_lb, w_peak = sig_d, math.inf
     if gamma_lb == 0.0:  # G == 0
@@ -424,7 +498,7 @@ def level_set(A, B, C, D, tol: float, lam, V) -> tuple[float, float, float, floa
                 wk, _ = local_peaks(resp, np.array([wk]), np.array([0.25 * (w[k + 1] - w[k])]))
             gk = resp.exact(wk)
         else:
-            wk, gk = _best_with_parabola(resp, 0.5 * (w[:-1] + w[1:]), 0.25 * np.diff(w))
+            wk, gk = _peak(resp, 0.5 * (w[:-1] + w[1:]), 0.25 * np.diff(w), tol)
         if gk > gamma_lb:
             improved = gk > gamma
             gamma_lb, w_peak = gk, float(wk)
