@@ -163,12 +163,9 @@ def _validated(sys: Any, name: str) -> tuple[control.StateSpace, list[np.ndarray
         )
     mats = [np.asarray(out.A, dtype=float), np.asarray(out.B, dtype=float),
             np.asarray(out.C, dtype=float), np.asarray(out.D, dtype=float)]
-    # fast path: the sum of finite entries is finite unless it overflows (then check entry-wise)
-    if not math.isfinite(float(mats[0].sum()) + float(mats[1].sum()) + float(mats[2].sum())
-                         + float(mats[3].sum())):
-        for key, mat in zip("ABCD", mats, strict=True):
-            if not np.all(np.isfinite(mat)):
-                raise SynthesisError(f"{name}.{key} has non-finite entries (nan or inf)")
+    for key, mat in zip("ABCD", mats, strict=True):
+        if not np.isfinite(mat).all():
+            raise SynthesisError(f"{name}.{key} has non-finite entries (nan or inf)")
     return out, mats
 
 

@@ -312,3 +312,131 @@ def test_invariances_transpose_similarity_scaling():
         assert hinfnorm(dual).value == pytest.approx(ref, rel=1e-8)
         assert hinfnorm(sim).value == pytest.approx(ref, rel=1e-8)
         assert hinfnorm(sys * 1e-5).value == pytest.approx(1e-5 * ref, rel=1e-8)
+
+
+# ---------------------------------------------------------------------------------------------
+# low-overhead internals of the level-set iteration (synthesis._levelset): independent references
+
+
+def test_sigma_max_formulas_against_numpy_svd():
+    from synthesis._levelset import _smax, _smax_stack
+
+    rng = np.random.default_rng(31)
+    Q, _ = np.linalg.qr(rng.standard_normal((3, 3)) + 1j * rng.standard_normal((3, 3)))
+    worst = 0.0
+    for p in range(1, 7):
+        for m in range(1, 7):
+            for K in (1, 2, 3, 5, 13, 30):  # across the plain-Python, SVD and Gram-formula thresholds
+                G = rng.standard_normal((K, p, m)) + 1j * rng.standard_normal((K, p, m))
+                if K > 2:
+                    G[1] *= np.array([1e4, 1, 1e-4, 1, 1, 1])[:m]  # ill-conditioned
+                    G[2, -1] = G[2, 0]  # rank deficient (p >= 2)
+                if p == m == 3 and K > 3:  # (nearly) a multiple of a unitary matrix: sigma_1 = sigma_3
+                    G[3] = 2.0 * Q
+                    G[4] = Q @ np.diag([1 + 1e-9, 1, 1 - 1e-9]) @ Q.conj().T
+                ref = np.linalg.svd(G, compute_uv=False)[:, 0]
+                worst = max(worst, float(np.max(np.abs(_smax_stack(G) - ref) / ref)))
+                worst = max(worst, max(abs(_smax(Gk) - r) / r for Gk, r in zip(G, ref, strict=True)))
+                worst = max(worst, abs(_smax(G[0].real) - np.linalg.norm(G[0].real, 2)) / ref[0])
+    assert worst < 1e-13
+    assert _smax(np.zeros((0, 3))) == 0.0
+
+
+@pytest.mark.parametrize("n", [1, 3, 6, 10, 11, 17])
+def test_eig_real_both_lapack_paths(n):
+    # n <= 10: zgeev on the complexified matrix; n > 10: dgeev with unpacked real eigenvectors
+    from synthesis._levelset import eig_real
+
+    rng = np.random.default_rng(n)
+    A = rng.standard_normal((n, n))
+    lam, V = eig_real(A, vectors=True)
+    assert np.linalg.norm(A @ V - V * lam[None, :]) <= 1e-12 * np.linalg.norm(A) * n
+    assert np.allclose(np.linalg.norm(V, axis=0), 1.0, rtol=1e-12)
+    ref = np.linalg.eigvals(A)
+
+    def same_spectrum(x):  # every eigenvalue matched (the order and 1e-16 imaginary parts may differ)
+        return np.max(np.min(np.abs(x[:, None] - ref[None, :]), axis=0)) <= 1e-10 * max(1.0, np.abs(ref).max())
+
+    assert same_spectrum(lam)
+    lam2, none = eig_real(A, vectors=False)
+    assert none is None and same_spectrum(lam2)
+
+
+def test_response_modal_and_solve_paths_agree_with_direct_evaluation():
+    from synthesis._levelset import Response, eig_real
+
+    rng = np.random.default_rng(12)
+    w = np.array([0.0, 0.3, 1.7, 25.0])
+    for sys, modal in [(modal_system(rng, 7, 2, 3), True), (modal_system(rng, 5, 1, 1), True)]:
+        A, B, C, D = (np.asarray(getattr(sys, k), dtype=float) for k in "ABCD")
+        lam, V = eig_real(A, vectors=True)
+        resp = Response(A, B, C, D, lam, V)
+        assert resp.modal is modal
+        direct = [np.linalg.svd(np.atleast_2d(sys(1j * x)), compute_uv=False)[0] for x in w]
+        assert np.allclose(resp.many(w), direct, rtol=1e-11)
+        assert np.allclose([resp.exact(float(x)) for x in w], direct, rtol=1e-12)
+    # Jordan block: the eigenvector matrix is singular, so batched linear solves are used
+    A = -2.0 * np.eye(4) + np.diag(np.ones(3), 1)
+    B, C, D = rng.standard_normal((4, 2)), rng.standard_normal((3, 4)), np.zeros((3, 2))
+    lam, V = eig_real(A, vectors=True)
+    resp = Response(A, B, C, D, lam, V)
+    assert resp.modal is False
+    sys = control.ss(A, B, C, D)
+    direct = [np.linalg.svd(sys(1j * x), compute_uv=False)[0] for x in w]
+    assert np.allclose(resp.many(w), direct, rtol=1e-12)
+
+
+def test_hamiltonian_matches_explicit_formula_with_feedthrough():
+    # eq. (3) of Bruinsma-Steinbuch with explicit inverses (independent of the dgesv assembly)
+    rng = np.random.default_rng(3)
+    n, p, m = 5, 3, 2
+    A, B, C, D = (rng.standard_normal(s) for s in [(n, n), (n, m), (p, n), (p, m)])
+    gamma = 1.5 * np.linalg.norm(D, 2)
+    Ri = np.linalg.inv(D.T @ D - gamma**2 * np.eye(m))
+    Si = np.linalg.inv(D @ D.T - gamma**2 * np.eye(p))
+    H_ref = np.block([[A - B @ Ri @ D.T @ C, -gamma * B @ Ri @ B.T],
+                      [gamma * C.T @ Si @ C, -A.T + C.T @ D @ Ri @ B.T]])
+    assert np.allclose(_hamiltonian(A, B, C, D, gamma), H_ref, rtol=1e-12, atol=1e-12)
+    H0 = np.block([[A, B @ B.T / gamma], [-C.T @ C / gamma, -A.T]])
+    assert np.allclose(_hamiltonian(A, B, C, np.zeros((p, m)), gamma), H0, rtol=1e-14, atol=1e-14)
+
+
+def test_polished_peak_needs_one_hamiltonian_and_is_attained():
+    # lightly damped second order: the successive parabolas find the peak to within tol, so the first
+    # Hamiltonian test (no imaginary eigenvalue at (1 + 2 tol) value) already certifies it
+    zeta, wn = 0.01, 3.0
+    r = hinfnorm(control.tf([wn**2], [1, 2 * zeta * wn, wn**2]))
+    assert r.value == pytest.approx(1 / (2 * zeta * math.sqrt(1 - zeta**2)), rel=1e-10)
+    assert r.iterations == 1
+    assert r.lower_bound == r.value <= r.upper_bound <= r.value * (1 + 2e-10) * (1 + 1e-15)
+
+
+def test_finite_check():
+    # huge finite entries are not an error; a nan or inf entry is, naming the matrix
+    big = control.ss([], [], [], [[1e308, 1e308]])
+    assert hinfnorm(big).value == pytest.approx(math.sqrt(2) * 1e308, rel=1e-12)
+    with pytest.raises(SynthesisError, match=r"sys\.B has non-finite"):
+        hinfnorm(control.ss([[-1.0]], [[np.inf]], [[1.0]], [[0.0]]))
+    with pytest.raises(SynthesisError, match=r"sys\.D has non-finite"):
+        hinfnorm(control.ss([[-1.0]], [[1.0]], [[1.0]], [[np.nan]]))
+
+
+@pytest.mark.slycot
+def test_small_systems_against_ab13dd_all_shapes():
+    # the small-system regime (n <= 12, every shape up to 4 x 4, with and without D) against AB13DD,
+    # plus the guarantees: value attained at peak_frequency, upper = (1 + 2 tol) value
+    pytest.importorskip("slycot")
+    rng = np.random.default_rng(77)
+    worst = 0.0
+    for n in (1, 2, 3, 4, 6, 8, 12):
+        for p in range(1, 5):
+            for m in range(1, 5):
+                sys = modal_system(rng, max(n, 2), p, m, zeta_range=(1e-3, 0.5), feedthrough=(n + p + m) % 2 == 0)
+                ref = float(control.linfnorm(sys, tol=1e-10)[0])
+                r = hinfnorm(sys)
+                worst = max(worst, abs(r.value - ref) / ref)
+                if math.isfinite(r.peak_frequency):
+                    attained = np.linalg.svd(np.atleast_2d(sys(1j * r.peak_frequency)), compute_uv=False)[0]
+                    assert attained == pytest.approx(r.value, rel=1e-11)
+                assert r.lower_bound == r.value and r.upper_bound <= r.value * (1 + 2e-10) * (1 + 1e-15)
+    assert worst < 1e-6
