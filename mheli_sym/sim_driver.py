@@ -13,6 +13,7 @@ Arrays are C-contiguous float64, laid out as in :class:`mheli_sym.sim_result.Sim
 from __future__ import annotations
 
 import ctypes
+import time
 from typing import Any
 
 import numpy as np
@@ -130,3 +131,38 @@ class Driver:
         B: Any = X0.shape[0]
         return self._batch(B, K, _ptr(X0), _ptr(XC0), _ptr(T), _ptr(D), d_stride, _ptr(NZ), nz_stride,
                            _ptr(P), p_stride, dt, _ptr(X), x_stride, _ptr(UA), _ptr(XF), int(threads))
+
+
+def run_batch(loop: Any, B: int, S: int, X0: np.ndarray, P: np.ndarray, D_all: np.ndarray, shared_d: bool,
+              T: np.ndarray, noise: Any, seed: int | None, threads: int, store: str) -> Any:
+    """B runs of a compiled :class:`mheli_sym.simulate.ClosedLoop` in one parallel driver call."""
+    from .sim_controllers import SimulationError, noise_rows
+    from .sim_result import BatchResult
+
+    K_total = T.size
+    s, M = loop.sim, loop.ratio
+    X0 = np.ascontiguousarray(X0, dtype=float)
+    XC0 = np.ascontiguousarray(np.broadcast_to(loop.xc0, (B, loop.nc)), dtype=float)
+    D = np.ascontiguousarray(D_all[0] if shared_d else D_all, dtype=float)
+    NZ = None if noise is None else np.ascontiguousarray(np.stack([
+        noise_rows(noise, K_total, s.state_names, np.random.default_rng(None if seed is None else seed + b))
+        for b in range(B)]))
+    Pc = np.ascontiguousarray(P, dtype=float)
+    Xall = np.empty((B, S + 1, s.n)) if store == "all" else None
+    UA = np.empty((B, K_total, s.nu)) if store == "all" else None
+    XF = np.empty((B, s.n))
+    t0 = time.perf_counter()
+    flag = loop._driver.run_batch(
+        K_total, X0, XC0, T, D, 0 if shared_d else S * s.nd, NZ, K_total * s.n, Pc, s.np_, s.dt,
+        None if Xall is None else Xall.reshape(-1)[s.n:], (S + 1) * s.n, UA, XF, max(1, int(threads)))
+    seconds = time.perf_counter() - t0
+    if flag:
+        raise SimulationError(f"the compiled closed loop failed in a batch run (CasADi status {flag})")
+    if Xall is not None:
+        Xall[:, 0] = X0
+    xfin = XF if K_total else X0.copy()
+    U = None if UA is None else (UA if M == 1 else np.repeat(UA, M, axis=1))
+    return BatchResult(t=np.arange(S + 1) * s.dt, x=Xall, x_final=xfin, U=U,
+                       d=D_all if store == "all" else None, parameters=np.array(P),
+                       state_names=s.state_names, input_names=s.input_names,
+                       disturbance_names=s.disturbance_names, seconds=seconds)

@@ -49,7 +49,7 @@ from .sim_controllers import (
     lqr_hover_controller,
     noise_rows,
 )
-from .sim_driver import Driver, driver_source
+from .sim_driver import Driver, driver_source, run_batch
 from .sim_result import BatchResult, SimulationResult
 
 __all__ = [
@@ -541,8 +541,7 @@ class ClosedLoop:
             D_all = np.stack([self._disturbance(dd, S) for dd in dist_list])
         T = np.arange(K_total) * self.control_dt
         if self._driver is not None:
-            return self._batch_driver(B, S, K_total, X0, P, D_all, dist_list is None, T, noise, seed,
-                                      threads, store)
+            return run_batch(self, B, S, X0, P, D_all, dist_list is None, T, noise, seed, threads, store)
         bl = max(1, min(int(block), B))
         Xall = np.empty((B, S + 1, s.n)) if store == "all" else None
         Uall = np.empty((B, S, s.nu)) if store == "all" else None
@@ -587,34 +586,6 @@ class ClosedLoop:
             if Xall is not None:
                 Xall[b0:b0 + nb, 0] = X0[b0:b0 + nb]
         return BatchResult(t=np.arange(S + 1) * s.dt, x=Xall, x_final=xfin, U=Uall,
-                           d=D_all if store == "all" else None, parameters=np.array(P),
-                           state_names=s.state_names, input_names=s.input_names,
-                           disturbance_names=s.disturbance_names, seconds=seconds)
-
-    def _batch_driver(self, B, S, K_total, X0, P, D_all, shared_d, T, noise, seed, threads, store):
-        s, M = self.sim, self.ratio
-        X0 = np.ascontiguousarray(X0, dtype=float)
-        XC0 = np.ascontiguousarray(np.broadcast_to(self.xc0, (B, self.nc)), dtype=float)
-        D = np.ascontiguousarray(D_all[0] if shared_d else D_all, dtype=float)
-        NZ = None if noise is None else np.ascontiguousarray(np.stack([
-            self._noise(noise, K_total, np.random.default_rng(None if seed is None else seed + b))
-            for b in range(B)]))
-        Pc = np.ascontiguousarray(P, dtype=float)
-        Xall = np.empty((B, S + 1, s.n)) if store == "all" else None
-        UA = np.empty((B, K_total, s.nu)) if store == "all" else None
-        XF = np.empty((B, s.n))
-        t0 = time.perf_counter()
-        flag = self._driver.run_batch(
-            K_total, X0, XC0, T, D, 0 if shared_d else S * s.nd, NZ, K_total * s.n, Pc, s.np_, s.dt,
-            None if Xall is None else Xall.reshape(-1)[s.n:], (S + 1) * s.n, UA, XF, max(1, int(threads)))
-        seconds = time.perf_counter() - t0
-        if flag:
-            raise SimulationError(f"the compiled closed loop failed in a batch run (CasADi status {flag})")
-        if Xall is not None:
-            Xall[:, 0] = X0
-        xfin = XF if K_total else X0.copy()
-        U = None if UA is None else (UA if M == 1 else np.repeat(UA, M, axis=1))
-        return BatchResult(t=np.arange(S + 1) * s.dt, x=Xall, x_final=xfin, U=U,
                            d=D_all if store == "all" else None, parameters=np.array(P),
                            state_names=s.state_names, input_names=s.input_names,
                            disturbance_names=s.disturbance_names, seconds=seconds)
