@@ -307,7 +307,8 @@ def _peak(resp: Response, w: np.ndarray, h: np.ndarray, tol: float) -> tuple[flo
     """Best peak near the points ``w``: three-point parabolas, then successive parabolas around the best.
 
     The ``3 len(w)`` points ``w, w - h, w + h`` are evaluated at once (``h = 0`` or ``w < h``: no
-    parabola); around the best triple the vertex of the parabola through it is taken as the centre of
+    parabola); around the best triple the vertex of the parabola through ``1 / sigma^2`` (exact for a
+    single dominant pole) is taken as the centre of
     a new triple of half-width ``h / 8``, and so on, until the parabola's maximum promises (or a step
     gives) less than ``tol / 2`` relative gain, or after :data:`_POLISH_STEPS` steps (each one
     vectorised evaluation). The
@@ -323,14 +324,20 @@ def _peak(resp: Response, w: np.ndarray, h: np.ndarray, tol: float) -> tuple[flo
     gv, gl, gr = float(g[0, i]), float(g[1, i]), float(g[2, i])
     w_best, g_best = wc + (0.0, -hc, hc)[j], float(g[j, i])
     for step in range(_POLISH_STEPS + 1):
-        curv = gl - 2.0 * gv + gr
-        if not (hc > 0 and curv < 0):
+        if not (hc > 0 and gv > 0 and gl > 0 and gr > 0):
             break
-        wv = wc + 0.5 * hc * (gl - gr) / curv
+        # parabola through u = 1 / sigma^2, exact near a resonance dominated by one pole lam, where
+        # 1 / |G|^2 ~ ((w - Im lam)^2 + Re lam^2) / |r|^2
+        ul, uv, ur = 1.0 / (gl * gl), 1.0 / (gv * gv), 1.0 / (gr * gr)
+        curv = ul - 2.0 * uv + ur
+        if not curv > 0:
+            break
+        wv = wc + 0.5 * hc * (ul - ur) / curv
         if abs(wv - wc) > 2.0 * hc:
             break
-        # the parabola's maximum gv - (gr - gl)^2 / (8 curv): stop if it promises no gain above tol / 2
-        if gv - (gr - gl) ** 2 / (8.0 * curv) - g_best <= 0.5 * tol * g_best:
+        # the parabola's minimum uv - (ur - ul)^2 / (8 curv): stop if it promises no gain above tol / 2
+        u_min = uv - (ur - ul) ** 2 / (8.0 * curv)
+        if u_min > 0 and 1.0 / math.sqrt(u_min) - g_best <= 0.5 * tol * g_best:
             break
         hc *= 0.125
         last = step == _POLISH_STEPS or not (0.0 < hc < wv)
