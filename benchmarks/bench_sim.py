@@ -217,7 +217,8 @@ def main(argv=None) -> int:
     print(f"batch 1000 runs x 1 s: 1 thread {t_b[1]:.3f} s ({B / t_b[1]:.0f} runs/s), 2 threads "
           f"{t_b[2]:.3f} s ({B / t_b[2]:.0f} runs/s), speed-up {t_b[1] / t_b[2]:.2f}x (best of repeats: "
           f"{BEST['batch 1']:.3f} s / {BEST['batch 2']:.3f} s = {BEST['batch 1'] / BEST['batch 2']:.2f}x); "
-          f"batch vs single run {batch_err:.1e}")
+          f"batch vs single run {batch_err:.1e}; CPU/wall: 1 thread {CPU['batch 1'] / t_b[1]:.2f}, "
+          f"2 threads {CPU['batch 2'] / t_b[2]:.2f} (2.0 = both threads busy all the time)")
     print(f"Python->C overhead per buffer call: {t_call * 1e6:.3f} us")
     print(f"second run, fresh process: compiled simulator={second['compiled_sim']}, closed loop="
           f"{second['compiled_loop']}, compile time {second['compile_seconds']:.3f} s, first result "
