@@ -11,16 +11,22 @@ wrapper checks the input, maps discrete systems and balances the state). The mod
 low per-call overhead, because on small systems (n < 20) the cost of a norm is dominated by Python and
 NumPy call overhead rather than by floating-point work:
 
-* LAPACK is called directly (``dgeev``, ``zgesv``, ``zgesdd``, ``zgetrf``/``zgecon``) instead of through
-  ``numpy.linalg``, whose per-call overhead (type dispatch, error state) is 10-40 us;
-* ``sigma_max`` over many frequencies uses closed forms of the Gram matrix for ``min(p, m) <= 2``
-  (vector norm; largest eigenvalue of a 2 x 2 Hermitian matrix) instead of a batched SVD;
-* the lower bound of step 1 of [1] and the midpoints of step 4 are polished by a three-point parabola
-  evaluated together with the points themselves (one vectorised evaluation per iteration).
+* LAPACK is called directly (``dgeev``/``zgeev``, ``zgesv``, ``dgesv``, ``zgesdd``,
+  ``zgetrf``/``zgecon``) instead of through ``numpy.linalg``, whose per-call overhead (type dispatch,
+  error state) is 10-40 us; ``zgeev`` gives complex eigenvectors of small ``A`` (n <= 10) directly;
+* ``sigma_max`` over many frequencies uses closed forms of the Gram matrix (vector norm; 2 x 2
+  Hermitian; 3 x 3 trigonometric for choosing frequencies) and, for a few small matrices, plain
+  Python, instead of a batched SVD;
+* the lower bound of step 1 of [1] and the midpoints of step 4 get a three-point parabola each (one
+  vectorised evaluation), then up to three successive parabolas through ``1 / sigma^2`` (exact for a
+  resonance dominated by one pole) around the best: the peak is then usually within ``tol`` of the
+  norm and a single Hamiltonian eigenvalue problem certifies it (two were typical before);
+* the Hamiltonian of eq. (3) is assembled directly for each level (two small ``dgesv`` solves).
 
 The result is certified exactly as before: ``value`` is a singular value actually attained (evaluated
-by a linear solve and an SVD at ``peak_frequency``), and the iteration stops when ``H((1 + 2 tol)
-value)`` has no imaginary-axis eigenvalue (Theorem 1 of [1]).
+by a linear solve and an SVD or closed form at ``peak_frequency``), and the iteration stops when
+``H((1 + 2 tol) value)`` has no imaginary-axis eigenvalue (Theorem 1 of [1]), or when no midpoint of
+the crossings exceeds the level ([2]).
 """
 
 from __future__ import annotations

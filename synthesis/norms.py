@@ -22,18 +22,19 @@ Discrete-time systems are mapped to continuous time by the bilinear transform ``
 which maps the unit circle onto the imaginary axis and preserves the norm (``w_d = 2 atan(w_c) / dt``).
 
 Implementation notes. The state is scaled by LAPACK ``dgebal`` (powers of two) first. The lower
-bound of step 1 of [1] evaluates ``G`` at 0 and at the moduli and imaginary parts of all poles
+bound of step 1 of [1] evaluates ``G`` at 0 and at the moduli and imaginary parts of the poles
 (vectorised through the eigen-decomposition of ``A`` when its eigenvector matrix has an estimated
 1-norm condition number < 1e8, else by batched linear solves), each point with a three-point parabola
-around it; the midpoints of step 4 are polished the same way (above 40 states by a safeguarded secant
-iteration on ``d sigma_max / dw`` with the derivative ``Re(u^H dG/dw v)`` instead). Polishing only
-raises the lower bound: the stopping test remains the absence of imaginary-axis eigenvalues of
-``H((1 + 2 tol) lower)``, so the result is certified by the Hamiltonian test whatever the polishing
-does. Imaginary eigenvalues are detected with a loose relative threshold (1e-6); spurious ones only
-cost midpoint evaluations, and the iteration also stops when no midpoint exceeds the level (in exact
-arithmetic one does when the level is below the norm, [2]). The iteration itself lives in
-:mod:`synthesis._levelset`, written for low per-call overhead (direct LAPACK calls, closed-form
-``sigma_max`` for ``min(p, m) <= 2``): on small systems the cost is call overhead, not arithmetic.
+around it, and polishes the best one by successive parabolas through ``1 / sigma^2``; the midpoints of
+step 4 are treated the same way (above 40 states by a safeguarded secant iteration on
+``d sigma_max / dw`` with the derivative ``Re(u^H dG/dw v)`` instead). Polishing only raises the lower
+bound: the stopping test remains the absence of imaginary-axis eigenvalues of ``H((1 + 2 tol)
+lower)``, so the result is certified by the Hamiltonian test whatever the polishing does (it usually
+saves one Hamiltonian eigenvalue problem). Imaginary eigenvalues are detected with a loose relative
+threshold (1e-6); spurious ones only cost midpoint evaluations, and the iteration also stops when no
+midpoint exceeds the level (in exact arithmetic one does when the level is below the norm, [2]). The
+iteration lives in :mod:`synthesis._levelset`, written for low per-call overhead (direct LAPACK
+calls, closed-form ``sigma_max``): on small systems the cost is call overhead, not arithmetic.
 """
 
 from __future__ import annotations
