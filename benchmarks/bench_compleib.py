@@ -30,7 +30,7 @@ from synthesis.plant import GeneralizedPlant  # noqa: E402
 
 DATA = REPO / "data" / "compleib"
 RESULTS = REPO / "benchmarks" / "results"
-FIELDS = ["plant", "nx", "nw", "nu", "nz", "ny", "gamma_lmi", "gamma", "ratio", "stable", "order",
+FIELDS = ["plant", "nx", "nw", "nu", "nz", "ny", "gamma_lmi", "gamma", "ratio", "bound", "gamma_lmi_min", "stable", "order",
           "time_s", "status", "retries", "sb10ad_outcome", "sb10ad_gamma", "vs_sb10ad", "message"]
 
 
@@ -67,7 +67,9 @@ def run_one(name: str, data: dict, ref: dict, time_limit: float) -> dict:
         row.update(
             gamma_lmi=res.gamma_lmi, gamma=res.gamma, ratio=res.gamma / res.gamma_lmi if res.gamma_lmi > 0 else None,
             stable=bool(np.all(res.closed_loop.poles().real < 0)), order=res.order, status="verified",
-            retries=res.diagnostics["retries"], message="",
+            retries=res.diagnostics["retries"], bound=res.diagnostics["plan"]["bound"],
+            gamma_lmi_min=min((g["gamma"] for g in res.diagnostics["gamma_minimisations"]), default=None),
+            message="",
         )  # fmt: skip
         if row["sb10ad_gamma"]:
             row["vs_sb10ad"] = res.gamma / row["sb10ad_gamma"] - 1.0

@@ -65,7 +65,11 @@ class HinfResult:
     gamma : float
         Verified closed-loop norm ``||F_l(P, K)||_inf`` (by :func:`synthesis.norms.hinfnorm`).
     gamma_lmi : float
-        Optimum of the gamma-minimisation SDP (a lower bound up to solver accuracy).
+        Optimum of the gamma-minimisation SDP of the plan that produced K, with ``R, S <= bound I``
+        of that plan (``diagnostics['plan']``). With the default bound it is the LMI optimum, a lower
+        bound on any controller's norm up to the solver's accuracy; after a retry with a smaller
+        bound (singular problems) it is the optimum of the restricted problem and the verified
+        ``gamma`` can be below it. ``diagnostics['gamma_minimisations']`` lists every value found.
     closed_loop : control.StateSpace
         ``w -> z`` with ``u = K y``.
     certificate : object or None
