@@ -56,6 +56,10 @@ _SVD_MAX_STACK = 12
 _PY_MAX_STACK = 4
 # at most this many refinements of a peak by successive parabolas (:func:`_peak`)
 _POLISH_STEPS = 3
+# half-width of the parabola at a pole candidate, relative to |Re lam|
+_CAND_WIDTH = 0.25
+# half-width reduction per successive parabola
+_SHRINK = 0.03
 # Hamiltonians up to this order have their eigenvalues screened in plain Python (cheaper than NumPy calls)
 _SCREEN_PY_MAX = 48
 
@@ -315,7 +319,7 @@ def _peak(resp: Response, w: np.ndarray, h: np.ndarray, tol: float) -> tuple[flo
     The ``3 len(w)`` points ``w, w - h, w + h`` are evaluated at once (``h = 0`` or ``w < h``: no
     parabola); around the best triple the vertex of the parabola through ``1 / sigma^2`` (exact for a
     single dominant pole) is taken as the centre of
-    a new triple of half-width ``h / 8``, and so on, until the parabola's maximum promises (or a step
+    a new triple of half-width ``0.03 h``, and so on, until the parabola's maximum promises (or a step
     gives) less than ``tol / 2`` relative gain, or after :data:`_POLISH_STEPS` steps (each one
     vectorised evaluation). The
     best point seen is evaluated exactly: returns ``(frequency, exact sigma_max)``, an attained
@@ -345,7 +349,7 @@ def _peak(resp: Response, w: np.ndarray, h: np.ndarray, tol: float) -> tuple[flo
         u_min = uv - (ur - ul) ** 2 / (8.0 * curv)
         if u_min > 0 and 1.0 / math.sqrt(u_min) - g_best <= 0.5 * tol * g_best:
             break
-        hc *= 0.125
+        hc *= _SHRINK
         last = step == _POLISH_STEPS or not (0.0 < hc < wv)
         pts = np.array([wv]) if last else np.array([wv, wv - hc, wv + hc])
         g3 = resp.many(pts).tolist()
@@ -475,10 +479,10 @@ def level_set(A, B, C, D, tol: float, lam, V) -> tuple[float, float, float, floa
         gamma_lb = resp.exact(w_peak)
     else:
         # candidates 0, |lam_i| and Im lam_i (one pole of each conjugate pair), each with a parabola of
-        # half-width |Re lam_i| / 2
+        # half-width |Re lam_i| / 4
         up = lam.imag >= 0
         lu = lam[up]
-        half = 0.5 * np.abs(lu.real)
+        half = _CAND_WIDTH * np.abs(lu.real)
         cands = np.concatenate([[0.0], mag[up], lu.imag])
         widths = np.concatenate([[0.0], half, half])
         w_peak, gamma_lb = _peak(resp, cands, widths, tol)

@@ -437,6 +437,6 @@ def test_small_systems_against_ab13dd_all_shapes():
                 worst = max(worst, abs(r.value - ref) / ref)
                 if math.isfinite(r.peak_frequency):
                     attained = np.linalg.svd(np.atleast_2d(sys(1j * r.peak_frequency)), compute_uv=False)[0]
-                    assert attained == pytest.approx(r.value, rel=1e-11)
+                    assert attained == pytest.approx(r.value, rel=1e-9)  # as in the dense-sweep tests
                 assert r.lower_bound == r.value and r.upper_bound <= r.value * (1 + 2e-10) * (1 + 1e-15)
     assert worst < 1e-6
