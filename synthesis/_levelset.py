@@ -313,7 +313,8 @@ def local_peaks(resp: Response, w0: np.ndarray, width: np.ndarray, steps: int = 
     return best_w, best_g
 
 
-def _peak(resp: Response, w: np.ndarray, h: np.ndarray, tol: float) -> tuple[float, float]:
+def _peak(resp: Response, w: np.ndarray, h: np.ndarray, tol: float,
+          level: float = -1.0) -> tuple[float, float] | None:
     """Best peak near the points ``w``: three-point parabolas, then successive parabolas around the best.
 
     The ``3 len(w)`` points ``w, w - h, w + h`` are evaluated at once (``h = 0`` or ``w < h``: no
@@ -324,12 +325,15 @@ def _peak(resp: Response, w: np.ndarray, h: np.ndarray, tol: float) -> tuple[flo
     vectorised evaluation). The
     best point seen is evaluated exactly: returns ``(frequency, exact sigma_max)``, an attained
     singular value. This only accelerates the level-set iteration (a peak found within ``tol`` of the
-    norm saves a Hamiltonian eigenvalue problem); it never certifies anything.
+    norm saves a Hamiltonian eigenvalue problem); it never certifies anything. Returns None, without
+    polishing, if no sampled value exceeds ``level`` (step 4 of [1] then stops).
     """
     K = len(w)
     h = np.where((w >= h) & (h > 0), h, 0.0)
     g = resp.many(np.concatenate([w, w - h, w + h])).reshape(3, K)
     j, i = divmod(int(g.argmax()), K)
+    if g[j, i] <= level:
+        return None
     wc, hc = float(w[i]), float(h[i])
     gv, gl, gr = float(g[0, i]), float(g[1, i]), float(g[2, i])
     w_best, g_best = wc + (0.0, -hc, hc)[j], float(g[j, i])
@@ -485,7 +489,7 @@ def level_set(A, B, C, D, tol: float, lam, V) -> tuple[float, float, float, floa
         half = _CAND_WIDTH * np.abs(lu.real)
         cands = np.concatenate([[0.0], mag[up], lu.imag])
         widths = np.concatenate([[0.0], half, half])
-        w_peak, gamma_lb = _peak(resp, cands, widths, tol)
+        w_peak, gamma_lb = _peak(resp, cands, widths, tol)  # type: ignore[misc]  # level < 0: never None
     if sig_d >= gamma_lb:
         gamma_lb, w_peak = sig_d, math.inf
     if gamma_lb == 0.0:  # G == 0
@@ -515,7 +519,10 @@ def level_set(A, B, C, D, tol: float, lam, V) -> tuple[float, float, float, floa
                 wk, _ = local_peaks(resp, np.array([wk]), np.array([0.25 * (w[k + 1] - w[k])]))
             gk = resp.exact(wk)
         else:
-            wk, gk = _peak(resp, 0.5 * (w[:-1] + w[1:]), 0.25 * np.diff(w), tol)
+            found = _peak(resp, 0.5 * (w[:-1] + w[1:]), 0.25 * np.diff(w), tol, level=gamma)
+            if found is None:  # no midpoint (nor its neighbours) above the level: see below
+                return gamma_lb, w_peak, gamma_lb, gamma, iterations
+            wk, gk = found
         if gk > gamma_lb:
             improved = gk > gamma
             gamma_lb, w_peak = gk, float(wk)
