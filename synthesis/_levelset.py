@@ -385,7 +385,7 @@ def hamiltonian_factory(A, B, C, D):
     n = A.shape[0]
     p, m = D.shape
     mAt = -A.T
-    if not np.any(D):
+    if not D.any():
         BBt, CtC = B @ B.T, C.T @ C
 
         def ham0(gamma: float) -> np.ndarray:
@@ -398,7 +398,9 @@ def hamiltonian_factory(A, B, C, D):
 
         return ham0
     DtD, DDt = D.T @ D, D @ D.T
-    rhs = np.hstack([D.T @ C, B.T])  # [D'C, B'], (m, 2n)
+    rhs = np.empty((m, 2 * n))  # [D'C, B']
+    rhs[:, :n] = D.T @ C
+    rhs[:, n:] = B.T
     dm, dp = slice(None, None, m + 1), slice(None, None, p + 1)
 
     def ham(gamma: float) -> np.ndarray:
@@ -471,8 +473,8 @@ def level_set(A, B, C, D, tol: float, lam, V) -> tuple[float, float, float, floa
     refine = n >= REFINE_MIN_STATES and resp.modal
     sig_d = _smax(D)
     # Step 1 of [1]: initial lower bound from sigma_max(D), G(0) and the pole frequencies
-    mag = np.abs(lam)
     if refine:
+        mag = np.abs(lam)
         cands = np.concatenate([[0.0], mag, np.abs(lam.imag)])
         g = resp.many(cands)
         top = np.argsort(g)[::-1][:_REFINE_STARTS]
@@ -487,7 +489,7 @@ def level_set(A, B, C, D, tol: float, lam, V) -> tuple[float, float, float, floa
         up = lam.imag >= 0
         lu = lam[up]
         half = _CAND_WIDTH * np.abs(lu.real)
-        cands = np.concatenate([[0.0], mag[up], lu.imag])
+        cands = np.concatenate([[0.0], np.abs(lu), lu.imag])
         widths = np.concatenate([[0.0], half, half])
         w_peak, gamma_lb = _peak(resp, cands, widths, tol)  # type: ignore[misc]  # level < 0: never None
     if sig_d >= gamma_lb:

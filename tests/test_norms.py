@@ -440,3 +440,20 @@ def test_small_systems_against_ab13dd_all_shapes():
                     assert attained == pytest.approx(r.value, rel=1e-9)  # as in the dense-sweep tests
                 assert r.lower_bound == r.value and r.upper_bound <= r.value * (1 + 2e-10) * (1 + 1e-15)
     assert worst < 1e-6
+
+
+@pytest.mark.slycot
+def test_large_systems_secant_refinement_path_against_ab13dd():
+    # n >= 40 with a well-conditioned eigenbasis: peaks refined by the secant iteration on
+    # d sigma_max / dw (synthesis._levelset.local_peaks) instead of successive parabolas
+    pytest.importorskip("slycot")
+    from synthesis._levelset import REFINE_MIN_STATES
+
+    rng = np.random.default_rng(404)
+    for n, p, m, feedthrough in [(REFINE_MIN_STATES, 2, 2, False), (46, 3, 1, True), (52, 1, 1, True)]:
+        sys = modal_system(rng, n, p, m, zeta_range=(1e-3, 0.1), feedthrough=feedthrough)
+        ref = float(control.linfnorm(sys, tol=1e-10)[0])
+        r = hinfnorm(sys)
+        assert r.value == pytest.approx(ref, rel=1e-6)
+        attained = np.linalg.svd(np.atleast_2d(sys(1j * r.peak_frequency)), compute_uv=False)[0]
+        assert attained == pytest.approx(r.value, rel=1e-9)
