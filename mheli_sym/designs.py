@@ -6,7 +6,9 @@ Equation numbers refer to the reference paper (../shared/reference-paper.md). Th
 - :func:`design_dob` (section 3.2, LQG + disturbance observers; designs_dob.py),
 - :func:`certify_design`: the robustness criteria of section 5, eq. (18) ``||V_hf T||_inf < 1`` and
   eq. (20) ``||[V_hf T; rho V_lf S]||_inf < 1``, computed by :mod:`synthesis.analysis` and certified
-  by bounded-real LMIs (:mod:`synthesis.certify`) that re-verify in numpy.
+  by bounded-real LMIs (:mod:`synthesis.certify`) that re-verify in numpy (directly on the weighted
+  closed loop when possible, :mod:`mheli_sym.designs_cert`; what each certificate proves is stated in
+  ``certificate_info``).
 
 Where the loop is broken. The paper's plant is 6x3 (``y = phi theta psi p q r``, ``u = uphi utheta
 upsi``). At the plant OUTPUT the loop gain ``G K`` (6x6) has rank 3, so ``sigma_max(S) >= 1`` at every
@@ -104,14 +106,18 @@ class DesignCertificate:
     mixed_sensitivity : synthesis.analysis.CriterionResult
         Eq. (20): ``||[V_hf T; rho V_lf S]||_inf``.
     certificates : dict
-        ``{"eq18": Certificate | None, "eq20": Certificate | None}``: bounded-real certificates of
-        ``||G_r||_inf < 1 - delta`` for a balanced realisation ``G_r`` of the weighted closed loop with
-        ``||G - G_r||_inf <= delta`` (the numerically zero Hankel singular values truncated; ``delta`` the
-        larger of Glover's a-priori bound and the achieved error), which proves ``||G||_inf < 1``;
-        ``None`` when the criterion fails.
+        ``{"eq18": Certificate | None, "eq20": Certificate | None}``; ``None`` when the criterion fails.
+        With ``certificate_info[key]["proof"] == "direct"`` the certificate stores the weighted closed
+        loop ``G`` itself and alone proves ``||G||_inf < 1`` (:mod:`mheli_sym.designs_cert`: X of the
+        minimal part lifted to G's realisation). Otherwise (``"minimal"`` / ``"truncated"``) it proves
+        ``||G_r||_inf < 1 - delta`` for a stored reduced realisation ``G_r``, and ``delta >=
+        ||G - G_r||_inf`` is COMPUTED (hinfnorm upper bound, plus Glover's bound after truncation), not
+        certified; see :func:`_certificate_below_one`.
     certificate_info : dict
-        Per criterion: ``order`` (states of ``G``), ``certified_order``, ``delta``, ``gamma`` (the bound
-        certified for ``G_r``), or ``error`` when no certificate could be built.
+        Per criterion: ``proof`` (``"direct"``, ``"minimal"``, ``"truncated"``, ``"raw"``), ``proven`` and
+        ``computed`` (plain-text statements of what the certificate proves and what rests on a computed
+        norm), ``order`` (states of ``G``), ``certified_order``, ``delta``, ``gamma`` (the bound
+        certified), or ``error`` when no certificate could be built.
     rho : float
     v_hf, v_lf : dict
         Numerator/denominator coefficients of the weights used.
@@ -243,63 +249,97 @@ def certify_loop(
 
 
 def _difference_norm(G1: control.StateSpace, G2: control.StateSpace) -> float:
-    """``||G1 - G2||_inf`` of two stable systems with the same inputs and outputs."""
+    """Upper bound of ``||G1 - G2||_inf`` (level-set bracket at 0.1 %) of two stable systems."""
     from synthesis.norms import hinfnorm
 
     A = sla.block_diag(np.asarray(G1.A, dtype=float), np.asarray(G2.A, dtype=float))
     B = np.vstack([np.asarray(G1.B, dtype=float), np.asarray(G2.B, dtype=float)])
     C = np.hstack([np.asarray(G1.C, dtype=float), -np.asarray(G2.C, dtype=float)])
     D = np.asarray(G1.D, dtype=float) - np.asarray(G2.D, dtype=float)
-    return float(hinfnorm(control.ss(A, B, C, D)).value)
+    return float(hinfnorm(control.ss(A, B, C, D), tol=1e-3).upper_bound)
+
+
+def _truncated(mr: control.StateSpace) -> tuple[control.StateSpace, float]:
+    """Balanced truncation of the Hankel singular values below 1e-6 of the largest, and Glover's bound."""
+    from synthesis.reduce import balred
+
+    nm = int(mr.nstates)
+    hsv = np.asarray(balred(mr, nm).hankel_singular_values, dtype=float)
+    r = max(1, min(int(np.sum(hsv > 1e-6 * hsv[0])) if hsv.size else 0, nm - 1))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", UserWarning)
+        red = balred(mr, r)
+    return red.system, float(red.error_bound)
 
 
 def _certificate_below_one(system: control.StateSpace, criterion: str) -> tuple[Any, dict[str, Any]]:
-    """Bounded-real certificate that ``||system||_inf < 1``, via a well-conditioned balanced realisation.
+    """Bounded-real certificate that ``||system||_inf < 1``; ``info`` says what it proves.
 
-    The weighted closed loops mix rotor-speed states (B entries ~1e5), slow weight poles (1e-4 rad/s) and
-    uncontrollable rotor modes (N - 3 of them: the moment inputs never move the collective); the
-    bounded-real LMI on the raw realisation stalls (Clarabel "AlmostSolved") and balanced truncation of
-    the non-minimal system can even lose stability. So: (1) an orthogonal Kalman decomposition
-    (:func:`mheli_sym.linearize.minimal_realization`) removes the uncontrollable and unobservable parts,
-    (2) the square-root balanced truncation of :func:`synthesis.reduce.balred` drops the Hankel singular
-    values below 1e-6 of the largest, giving a balanced ``G_r``; (3) ``delta`` is the larger of Glover's
-    bound for step 2 and the achieved ``||G - G_r||_inf`` of both steps (:func:`synthesis.norms.hinfnorm`
-    on the difference), times 1.001; (4) a bounded-real certificate of ``||G_r||_inf < 1 - delta`` then
-    proves ``||G||_inf < 1``. Falls back to the raw realisation.
+    Tried in this order (``info["proof"]``):
+
+    1. ``"direct"``: :func:`mheli_sym.designs_cert.lifted_certificate` -- ``X`` of the minimal part lifted
+       to ``system``'s own realisation; the certificate stores ``system``'s ``A, B, C, D`` and alone
+       PROVES ``||system||_inf < 1`` (``delta = 0``).
+    2. ``"minimal"``: the weighted closed loops mix rotor-speed states (B entries ~1e5), slow weight poles
+       (1e-4 rad/s) and uncontrollable rotor modes, and the lifted ``X`` usually misses the verification
+       margin on the raw data by ~1e-11. Then the orthogonal Kalman decomposition
+       (:func:`mheli_sym.linearize.minimal_realization`, rank tolerance 1e-9) gives ``G_m``; the
+       certificate PROVES ``||G_m||_inf < 1 - delta`` and ``delta = 1.001 ||G - G_m||_inf`` is COMPUTED
+       (:func:`synthesis.norms.hinfnorm` of the difference, ~1e-9: rounding of the projection), so
+       ``||G||_inf < 1`` rests on the certificate plus that computed norm.
+    3. ``"truncated"``: as 2 after a balanced truncation of the Hankel singular values below 1e-6 of the
+       largest; ``delta`` the larger of Glover's bound and the computed ``||G - G_r||_inf``.
+    4. ``"raw"``: the SDP on the raw realisation (a direct proof when it succeeds).
     """
     from synthesis.certify import bounded_real_certificate
     from synthesis.errors import SynthesisError
-    from synthesis.reduce import balred
 
+    from .designs_cert import lifted_certificate
     from .linearize import minimal_realization
 
     n = int(system.nstates)
     info: dict[str, Any] = {"order": n}
     errors = []
+    direct_claim = "||G||_inf < gamma = 1, proven by the certificate alone (X on G's own realisation)"
+    try:
+        cert, extra = lifted_certificate(system, 1.0, metadata={"criterion": criterion, "claim": direct_claim})
+        info.update(extra)
+        info.update({"proof": "direct", "certified_order": n, "delta": 0.0, "gamma": 1.0,
+                     "proven": direct_claim, "computed": "nothing (the certificate stores G itself)"})
+        return cert, info
+    except SynthesisError as exc:
+        errors.append(f"direct (lifted X): {exc}")
     if n > 1:
         try:
             mr = minimal_realization(system, rtol=1e-9)
             nm = int(mr.nstates)
-            hsv = np.asarray(balred(mr, nm).hankel_singular_values, dtype=float)
-            r = int(np.sum(hsv > 1e-6 * hsv[0])) if hsv.size else 0
-            r = max(1, min(r, nm - 1))
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore", UserWarning)
-                red = balred(mr, r)
-            achieved = _difference_norm(system, red.system)
-            delta = max(float(red.error_bound), achieved) * (1.0 + 1e-3)
-            gamma = 1.0 - delta * (1.0 + 1e-6) - 1e-12
-            meta = {"criterion": criterion, "original_order": n, "delta": delta,
-                    "claim": "||G||_inf <= ||G_r||_inf + delta < gamma + delta <= 1"}
-            cert = bounded_real_certificate(red.system, gamma, metadata=meta)
-            info.update({"minimal_order": nm, "certified_order": int(red.system.nstates), "delta": delta,
-                         "gamma": gamma, "achieved_error": achieved})
-            return cert, info
-        except SynthesisError as exc:  # InfeasibleError / SolverError derive from it
-            errors.append(f"balanced realisation: {exc}")
+            info["minimal_order"] = nm
+        except SynthesisError as exc:
+            mr = None
+            errors.append(f"minimal realisation: {exc}")
+        for proof in ("minimal", "truncated") if mr is not None else ():
+            try:
+                Gr, bound = (mr, 0.0) if proof == "minimal" else _truncated(mr)
+                achieved = _difference_norm(system, Gr)
+                delta = max(bound, achieved) * (1.0 + 1e-3)
+                gamma = 1.0 - delta * (1.0 + 1e-6) - 1e-12
+                proven = f"||G_r||_inf < {gamma:.12g} for the stored {int(Gr.nstates)}-state G_r"
+                computed = (f"delta = {delta:.6g} >= ||G - G_r||_inf (hinfnorm of the difference"
+                            + (", and Glover's bound" if bound else "") + "), so ||G||_inf < 1")
+                meta = {"criterion": criterion, "original_order": n, "delta": delta, "proof": proof,
+                        "claim": "||G||_inf <= ||G_r||_inf + delta < gamma + delta <= 1",
+                        "proven": proven, "computed": computed}
+                cert = bounded_real_certificate(Gr, gamma, metadata=meta, method="riccati")
+                info.update({"proof": proof, "certified_order": int(Gr.nstates), "delta": delta,
+                             "gamma": gamma, "achieved_error": achieved, "proven": proven,
+                             "computed": computed})
+                return cert, info
+            except SynthesisError as exc:  # InfeasibleError / SolverError derive from it
+                errors.append(f"{proof} realisation: {exc}")
     try:
-        cert = bounded_real_certificate(system, 1.0, metadata={"criterion": criterion})
-        info.update({"certified_order": n, "delta": 0.0, "gamma": 1.0})
+        cert = bounded_real_certificate(system, 1.0, metadata={"criterion": criterion, "claim": direct_claim})
+        info.update({"proof": "raw", "certified_order": n, "delta": 0.0, "gamma": 1.0, "proven": direct_claim,
+                     "computed": "nothing (the certificate stores G itself)"})
         return cert, info
     except SynthesisError as exc:
         errors.append(f"raw realisation: {exc}")

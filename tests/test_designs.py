@@ -412,3 +412,47 @@ def test_dob_rule_of_thumb_warning(model, hover, dobd):
     # a faster Q than the rule allows costs robust stability (eq. 18 grows)
     slow = certify_design(dobd, certify=False).robust_stability.value
     assert certify_design(fast, certify=False).robust_stability.value > slow
+
+
+def test_lifted_certificate_is_a_direct_proof_on_a_non_minimal_loop():
+    """An uncontrollable and an unobservable stable mode added to a known system: the lifted X certifies
+    the ORIGINAL realisation (stored A, B, C, D unchanged), and tampering with the data is rejected."""
+    from mheli_sym.designs import _certificate_below_one
+    from mheli_sym.designs_cert import lifted_certificate
+    from synthesis.certify import verify_json
+    from synthesis.norms import hinfnorm
+
+    base = control.ss(control.tf([2.0, 1.0], [1.0, 1.4, 4.0]) * 0.3)  # peak below 1
+    A = sla.block_diag(np.asarray(base.A), [[-0.5]], [[-3.0]])
+    A[0, 2] = 0.7  # the uncontrollable mode (state 3) drives the controllable part
+    A[3, 0] = 1.1  # the unobservable mode (state 4) is driven by it
+    B = np.vstack([np.asarray(base.B), [[0.0]], [[0.4]]])
+    C = np.hstack([np.asarray(base.C), [[0.8]], [[0.0]]])
+    G = control.ss(A, B, C, np.asarray(base.D))
+    norm = control.linfnorm(G)[0] if hasattr(control, "linfnorm") else hinfnorm(G).value
+    assert norm < 1.0
+    cert, info = lifted_certificate(G, 1.0)
+    assert info["uncontrollable"] == 1 and info["unobservable"] == 1 and info["minimal_order"] == 2
+    assert np.array_equal(cert.A, A) and np.array_equal(cert.B, B) and np.array_equal(cert.C, C)
+    assert cert.verify().passed and verify_json(cert.to_json()).passed
+    assert np.linalg.eigvalsh(cert.X)[0] > 0 and np.linalg.eigvalsh(-cert.lmi())[0] > 0
+    bad = cert.to_dict()
+    bad["A"][0][0] += 10.0  # unstable data cannot satisfy the LMI with this X
+    import json
+
+    assert not verify_json(json.dumps(bad)).passed
+    cert2, info2 = _certificate_below_one(G, "eq18")
+    assert info2["proof"] == "direct" and info2["delta"] == 0.0 and cert2.verify().passed
+
+
+def test_paper_certificates_state_what_is_proven_and_computed(hinf_cert):
+    for key in ("eq18", "eq20"):
+        info = hinf_cert.certificate_info[key]
+        assert info["proof"] in ("direct", "minimal", "truncated", "raw")
+        assert info["proven"] and info["computed"]
+        cert = hinf_cert.certificates[key]
+        assert cert.metadata.get("criterion") == key
+        if info["proof"] != "direct":
+            # the certified bound leaves room for the computed distance to the loop G
+            assert info["gamma"] + info["delta"] <= 1.0
+            assert info["delta"] < 1e-6  # no Hankel truncation: only the rounding of the projection
