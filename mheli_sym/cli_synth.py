@@ -19,7 +19,8 @@ and eq. (20) values of section 5 with their bounded-real certificates: exit code
 both certificates re-verify, 1 when not, 2 on bad input. ``TF`` is ``"tf:[num],[den]"`` or a rational
 expression in ``s`` such as ``"(s+1)/(0.1*s+1)"`` (parsed safely, :func:`mheli_sym.designs_tf.parse_tf`).
 The defaults are documented in :mod:`mheli_sym.designs`. Certificates stored in the file are
-re-verified from their JSON text too (reported, not part of the exit code: the fresh computation is).
+re-verified from their JSON text too, and checked to be bounds of THIS file's loop (reported, not part of
+the exit code: the fresh computation is).
 """
 
 from __future__ import annotations
@@ -119,7 +120,9 @@ def _save(args: argparse.Namespace, design: Any, summary: dict[str, Any], extra:
     if getattr(args, "certify", False):
         from .designs import certify_design
 
-        res = certify_design(design)
+        # certify the loop of the controller exactly as stored (the one 'mheli certify' rebuilds)
+        flying = _LoadedDesign(design.kind, design.G, _feedback_part(design.controller, design.G, str(args.out)))
+        res = certify_design(flying)
         certificates = {k: c for k, c in res.certificates.items() if c is not None}
         data["certification"] = {
             "weights": "defaults of mheli_sym.designs", "point": res.point, "rho": res.rho,
@@ -219,6 +222,11 @@ def load_design(path: str) -> _LoadedDesign:
     ctrl = cf.K
     if ctrl.dt not in (0, None):
         raise DesignError(f"{path}: the controller is discrete (dt = {ctrl.dt}); certify needs the continuous one")
+    return _LoadedDesign(str(data.get("kind", "controller")), G, _feedback_part(ctrl, G, path))
+
+
+def _feedback_part(ctrl: control.StateSpace, G: control.StateSpace, path: str) -> control.StateSpace:
+    """``K`` with ``u = -K y`` from the two-degree-of-freedom controller's columns for G's outputs."""
     y_names = list(G.output_labels)
     u_names = list(G.input_labels)
     c_in, c_out = list(ctrl.input_labels), list(ctrl.output_labels)
@@ -233,8 +241,7 @@ def load_design(path: str) -> _LoadedDesign:
     B = np.asarray(ctrl.B, dtype=float).reshape(n, ctrl.ninputs)[:, iy]
     C = np.asarray(ctrl.C, dtype=float).reshape(ctrl.noutputs, n)[iu, :]
     D = np.asarray(ctrl.D, dtype=float).reshape(ctrl.noutputs, ctrl.ninputs)[np.ix_(iu, iy)]
-    K = control.ss(A, -B, C, -D, inputs=y_names, outputs=u_names, name="K_feedback")
-    return _LoadedDesign(str(data.get("kind", "controller")), G, K)
+    return control.ss(A, -B, C, -D, inputs=y_names, outputs=u_names, name="K_feedback")
 
 
 def _cmd_certify(args: argparse.Namespace) -> int:
@@ -251,26 +258,76 @@ def _cmd_certify(args: argparse.Namespace) -> int:
     design = load_design(args.file)
     result = certify_design(design, V_hf, V_lf, rho, point=args.point)
     out = result.to_dict()
-    out["stored_certificates"] = _stored_certificates(args.file)
+    stored = _stored_certificate_checks(args.file, design)
+    out["stored_certificates"] = {name: ok for name, (ok, _) in stored.items()}
     if args.out:
         write_atomic(args.out, json.dumps(out, indent=1, allow_nan=False) + "\n")
     if args.json:
         print(json.dumps(out, indent=1, allow_nan=False))
     else:
         _print_result(args.file, result)
-        for name, ok in out["stored_certificates"].items():
+        for name, (ok, why) in stored.items():
             print(f"  stored certificate {name} (from 'mheli synth --certify'): "
-                  f"{'re-verified' if ok else 'does NOT verify (changed or corrupt)'}")
+                  f"{'re-verified, and it bounds this controller' + chr(39) + 's loop' if ok else why}")
     return 0 if result.certified else 1
 
 
-def _stored_certificates(path: str) -> dict[str, bool]:
-    """Re-verify the certificates stored in a controller file from their JSON text (digest included)."""
-    from synthesis.certify import verify_json
+def _weight_from_dict(d: Any) -> Any:
+    if isinstance(d, dict) and isinstance(d.get("num"), list) and isinstance(d.get("den"), list):
+        return control.tf([float(v) for v in d["num"]], [float(v) for v in d["den"]])
+    return None
+
+
+def _stored_certificate_checks(path: str, design: Any) -> dict[str, tuple[bool, str]]:
+    """Per stored certificate: (ok, reason). ok = it re-verifies from its JSON text (digest included)
+    AND its system is this file's weighted closed loop (eq. 18 / eq. 20 with the weights stored at
+    certification): identical matrices for a direct proof, or, for a reduced one (``delta`` in its
+    metadata), ``gamma + delta <= 1`` and ``||G_loop - G_stored||_inf <= delta`` (hinfnorm upper bound).
+    A certificate that verifies but belongs to another loop (e.g. the controller matrices were edited
+    after ``mheli synth --certify``) is reported as not matching."""
+    from synthesis.certify import Certificate, verify_json
+    from synthesis.errors import SynthesisError
     from synthesis.serialize import load_controller
 
+    from .designs import _difference_norm, certify_loop
+
     cf = load_controller(path)
-    return {name: bool(verify_json(text).passed) for name, text in cf.certificate_json.items()}
+    if not cf.certificate_json:
+        return {}
+    cinfo = cf.design.get("certification")
+    loops: dict[str, Any] = {}
+    if isinstance(cinfo, dict):
+        V_hf, V_lf = _weight_from_dict(cinfo.get("v_hf")), _weight_from_dict(cinfo.get("v_lf"))
+        rho, point = cinfo.get("rho"), cinfo.get("point")
+        if V_hf is not None and V_lf is not None and isinstance(rho, int | float) and point in ("input", "output"):
+            try:
+                fresh = certify_loop(design.G, design.K, V_hf, V_lf, float(rho), point=point, certify=False)
+                loops = {"eq18": fresh.robust_stability.system, "eq20": fresh.mixed_sensitivity.system}
+            except (SynthesisError, DesignError):
+                loops = {}
+    out: dict[str, tuple[bool, str]] = {}
+    for name, text in cf.certificate_json.items():
+        if not verify_json(text).passed:
+            out[name] = (False, "does NOT verify (changed or corrupt)")
+            continue
+        cert = Certificate.from_json(text)
+        G = loops.get(name)
+        if G is None:
+            out[name] = (False, "verifies, but the file has no certification data to rebuild its loop")
+            continue
+        mats = [np.asarray(M, dtype=float) for M in (G.A, G.B, G.C, G.D)]
+        same = all(a.shape == b.shape and np.allclose(a, b, rtol=1e-12, atol=1e-12 * max(1.0, float(np.abs(a).max(initial=0))))
+                   for a, b in zip(mats, (cert.A, cert.B, cert.C, cert.D), strict=True))
+        delta = cert.metadata.get("delta")
+        if same:
+            out[name] = (True, "")
+        elif isinstance(delta, int | float) and cert.gamma + delta <= 1.0 and mats[0].shape[0] > 0 and \
+                _difference_norm(G, control.ss(cert.A, cert.B, cert.C, cert.D)) <= delta:
+            out[name] = (True, "")
+        else:
+            out[name] = (False, "verifies, but is NOT a bound of this controller's loop (the controller or "
+                                "plant changed after 'mheli synth --certify')")
+    return out
 
 
 def _print_result(path: str, result: Any) -> None:

@@ -170,3 +170,24 @@ def test_synth_certify_stores_certificates_and_tampering_is_detected(tmp_path, c
     out.write_text(json.dumps(d))
     assert main(["certify", str(out), "--json"]) == 0  # the fresh computation still certifies
     assert json.loads(capsys.readouterr().out)["stored_certificates"] == {"eq18": False, "eq20": True}
+
+
+def test_stored_certificates_must_bound_this_controllers_loop(tmp_path, capsys):
+    """A stored certificate that still verifies but belongs to another loop (controller edited after
+    'mheli synth --certify') is reported as not matching; the untouched file matches."""
+    out = tmp_path / "hc.json"
+    assert main(["synth", "hinf", AIRFRAME, "--out", str(out), "--certify"]) == 0
+    capsys.readouterr()
+    assert main(["certify", str(out)]) == 0
+    assert capsys.readouterr().out.count("re-verified, and it bounds this controller's loop") == 2
+    d = json.loads(out.read_text())
+    d["D"] = [[1.02 * v for v in row] for row in d["D"]]  # a 2 % different controller
+    d["B"] = [[1.02 * v for v in row] for row in d["B"]]
+    edited = tmp_path / "edited.json"
+    edited.write_text(json.dumps(d))
+    rc = main(["certify", str(edited), "--json"])
+    res = json.loads(capsys.readouterr().out)
+    assert rc == (0 if res["certified"] else 1)
+    assert res["stored_certificates"] == {"eq18": False, "eq20": False}
+    main(["certify", str(edited)])
+    assert "is NOT a bound of this controller's loop" in capsys.readouterr().out
