@@ -77,7 +77,9 @@ def run(airframes: list[str], repeat: int, certify_dob: bool) -> list[dict]:
                 continue
             t_c, res = _median_time(lambda d=design: certify_design(d), 1)
             rows.append({"airframe": name, "step": f"certify {label}", "states": "", "seconds": t_c,
-                         "baseline": t_v, "note": f"certified {res.certified}"})
+                         "baseline": t_v, "note": f"certified {res.certified}, proof " + ", ".join(
+                             f"{k} {i.get('proof', '-')} (delta {i.get('delta', float('nan')):.1e})"
+                             for k, i in res.certificate_info.items())})
     return rows
 
 
