@@ -102,7 +102,36 @@ REFERENCES: list[tuple[str, Callable[[], GeneralizedPlant], float | None]] = [
 ]
 
 
-def synthesis_row(name: str, P: GeneralizedPlant, published: float | None, time_limit: float) -> dict[str, Any]:
+def _sb10ad_worker(P: GeneralizedPlant, queue: Any) -> None:
+    try:
+        K, _, gam, _ = control.hinfsyn(P.to_statespace(), P.ny, P.nu)
+        queue.put((np.asarray(K.A), np.asarray(K.B), np.asarray(K.C), np.asarray(K.D), float(gam)))
+    except Exception as exc:  # noqa: BLE001 - SB10AD raises many kinds; report, never hide
+        queue.put(f"{type(exc).__name__}: {str(exc)[:60]}")
+
+
+def _sb10ad_with_timeout(P: GeneralizedPlant, timeout: float) -> Any:
+    """SB10AD in a child process (its gamma iteration can run for minutes: python-control issue #152)."""
+    import multiprocessing as mp
+
+    ctx = mp.get_context("fork")
+    queue = ctx.Queue()
+    proc = ctx.Process(target=_sb10ad_worker, args=(P, queue))
+    proc.start()
+    proc.join(timeout)
+    if proc.is_alive():
+        proc.terminate()
+        proc.join()
+        return f"no answer within {timeout:g} s"
+    out = queue.get() if not queue.empty() else "no result"
+    if isinstance(out, str):
+        return out
+    A, B, C, D, gam = out
+    return control.ss(A, B, C, D), gam
+
+
+def synthesis_row(name: str, P: GeneralizedPlant, published: float | None, time_limit: float,
+                  sb10ad_timeout: float = 60.0) -> dict[str, Any]:
     row: dict[str, Any] = {"problem": name, "nx": P.nx, "published": published}
     t0 = time.perf_counter()
     try:
@@ -119,17 +148,17 @@ def synthesis_row(name: str, P: GeneralizedPlant, published: float | None, time_
         row["sb10ad_status"] = "slycot not installed"
         return row
     t0 = time.perf_counter()
-    try:
-        K, _, gam, _ = control.hinfsyn(P.to_statespace(), P.ny, P.nu)
-        row["sb10ad_time_s"] = time.perf_counter() - t0
-        row["sb10ad_gamma"] = float(gam)
+    out = _sb10ad_with_timeout(P, sb10ad_timeout)
+    row["sb10ad_time_s"] = time.perf_counter() - t0
+    if isinstance(out, str):
+        row["sb10ad_status"] = out
+    else:
+        K, gam = out
+        row["sb10ad_gamma"] = gam
         cl = lft(P, K)
         stable = bool(np.all(cl.poles().real < 0))
         row["sb10ad_achieved"] = float(hinfnorm(cl).value) if stable else None
         row["sb10ad_status"] = "ok" if stable else "unstable closed loop"
-    except Exception as exc:  # noqa: BLE001 - SB10AD raises many kinds; report, never hide
-        row["sb10ad_time_s"] = time.perf_counter() - t0
-        row["sb10ad_status"] = f"{type(exc).__name__}: {str(exc)[:60]}"
     if row.get("sb10ad_time_s") and row.get("lmi_time_s"):
         row["time_ratio_lmi_sb10ad"] = row["lmi_time_s"] / row["sb10ad_time_s"]
     return row
@@ -146,19 +175,13 @@ def paper_rows(time_limit: float) -> list[dict[str, Any]]:
     model = UniversalModel(load_airframe(reference_airframe_path()))
     hover = model.trim_hover()
     rows = []
-    for method in ("riccati", "lmi"):
-        t0 = time.perf_counter()
-        try:
-            d = design_hinf(model, op=hover, method=method)
-            rows.append({"problem": f"paper design_hinf ({method})", "nx": d.Gs.nstates,
-                         "lmi_gamma_opt": d.gamma_min, "lmi_gamma": d.gamma, "lmi_status": "ok",
-                         "lmi_time_s": time.perf_counter() - t0})
-        except Exception as exc:  # noqa: BLE001 - another engineer's module: report, never hide
-            rows.append({"problem": f"paper design_hinf ({method})", "lmi_status": f"{type(exc).__name__}: {exc}"[:90],
-                         "lmi_time_s": time.perf_counter() - t0})
-    d = design_hinf(model, op=hover)
-    row = synthesis_row("paper four-block (Gs)", four_block_plant(d.Gs), d.gamma_min, time_limit)
-    rows.append(row)
+    t0 = time.perf_counter()
+    d = design_hinf(model, op=hover)  # Riccati ncfsyn + balred: the design engineer's pipeline
+    rows.append({"problem": "paper design_hinf (riccati)", "nx": d.Gs.nstates, "published": d.gamma_min,
+                 "lmi_gamma": d.gamma, "lmi_status": "ok (ncfsyn gamma_min, achieved gamma)",
+                 "lmi_time_s": time.perf_counter() - t0})
+    # the same problem by LMI synthesis: its optimum must be the Glover-McFarlane gamma_min
+    rows.append(synthesis_row("paper four-block (Gs) LMI", four_block_plant(d.Gs), d.gamma_min, time_limit))
     return rows
 
 
