@@ -23,6 +23,7 @@ import os
 import shlex
 import shutil
 import subprocess
+import sys
 import tempfile
 import time
 import uuid
@@ -40,9 +41,12 @@ from .errors import CodegenError
 DEFAULT_FLAGS: tuple[str, ...] = ("-O1",)
 """Optimisation flags used unless told otherwise (the issue's default, -O1)."""
 
-_BASE_FLAGS: tuple[str, ...] = ("-fPIC", "-shared", "-fvisibility=hidden", "-DGCC_HASCLASSVISIBILITY")
+_BASE_FLAGS: tuple[str, ...] = ("-fPIC", "-shared", "-fvisibility=hidden", "-DGCC_HASCLASSVISIBILITY") + (
+    ("-Wl,-Bsymbolic",) if sys.platform.startswith("linux") else ())
 """Always added: a shared library exporting only the CasADi API symbols (CASADI_SYMBOL_EXPORT), so the
-helpers (casadi_sq, casadi_copy, ...) are local, called directly and inlinable (~10% faster)."""
+helpers (casadi_sq, casadi_copy, ...) are local, called directly and inlinable (~10% faster); on Linux
+``-Bsymbolic`` binds the library's calls to its own exported functions (e.g. ``period``) even if another
+library exporting the same name was loaded with RTLD_GLOBAL."""
 
 
 def cache_dir(path: str | os.PathLike[str] | None = None) -> Path:
