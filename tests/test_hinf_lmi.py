@@ -75,7 +75,9 @@ def test_sp_example_3_8_mimo(wb1, wb2, published):
 
 
 @pytest.mark.xfail(strict=True, raises=SolverError,
-                   reason="known gap: W1 with DC gain 1e8 makes eig(RS) ~1e15, beyond double-precision SDP")
+                   reason="known gap: W1 has DC gain 1e8; with ||R||, ||S|| <= 1e8 the LMI optimum is "
+                          "~6.8e3 (not 2.21) and larger bounds make Clarabel fail; SB10AD's own "
+                          "controller for this problem gives an unstable closed loop")
 def test_sp_example_2_11_stiff_weight():
     res = mixsyn(G_SP, W1_STIFF, 1, time_limit=5)
     _check_verified(res)
