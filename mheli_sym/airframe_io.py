@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import json
 import os
-import tempfile
 from pathlib import Path
 from typing import Any
 
@@ -19,6 +18,7 @@ import numpy as np
 
 from .airframe import Airframe
 from .errors import AirframeError
+from .fileio import write_atomic
 
 
 def _value(v: Any) -> str:
@@ -105,10 +105,7 @@ def save_airframe(airframe: Airframe, path: str | os.PathLike[str], *, header: s
     if not folder.is_dir():
         raise AirframeError(f"cannot write: folder '{folder}' does not exist", file=str(target))
     try:
-        fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=folder)
-        with os.fdopen(fd, "w", encoding="utf-8") as handle:
-            handle.write(text)
-        os.replace(tmp, target)
+        write_atomic(target, text)
     except OSError as exc:
         raise AirframeError(f"cannot write: {exc.strerror}", file=str(target)) from None
     return target

@@ -31,8 +31,8 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from .compiled import write_atomic
 from .errors import CodegenError
+from .fileio import write_atomic
 
 DEFAULT_SIMULATE_STEPS = 1000
 """Steps S of the generated ``PREFIX_simulate`` unless told otherwise."""

@@ -14,7 +14,7 @@ from typing import Any
 
 import numpy as np
 
-from .report import write_atomic
+from .fileio import write_atomic
 
 DPI = 110
 

@@ -8,8 +8,8 @@ from typing import Any
 
 import numpy as np
 
-from .compiled import write_atomic
 from .errors import MheliError
+from .fileio import write_atomic
 
 
 @dataclass(frozen=True)
