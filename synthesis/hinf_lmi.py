@@ -35,6 +35,17 @@ every other). The time budget stops the sequence. When all fail, :class:`SolverE
 statuses of every attempt. Clarabel is called with ``accept_unknown=True`` so that
 ``AlmostSolved``/``InsufficientProgress`` answers come back as ``optimal_inaccurate``; they are used
 as candidates and only ever accepted through the verification of step 7.
+
+Riccati fallback (``riccati_fallback=True``, the default): when every attempt made fails (at least one
+SDP must have been attempted within ``time_limit``), or the verified
+LMI gamma is more than 10% above the Riccati one, and the problem is *regular* (D12 full column rank,
+D21 full row rank, no imaginary-axis invariant zeros; see
+:func:`synthesis.hinf_riccati.regularity_defects`), the Glover-Doyle solution
+:func:`synthesis.hinf_riccati.hinfsyn_riccati` is tried and its verified controller returned
+(``diagnostics['route'] == 'riccati'``, ``gamma_lmi`` then holds the Riccati gamma, and
+``diagnostics['lmi_failures']`` / ``diagnostics['lmi_gamma']`` what the LMI route gave). Stiff
+weights (S&P Ex. 2.11 with ``W1 = ((s/sqrt(1.5) + 10)/(s + 1e-3))^2``, DC gain 1e8) need it: there
+``eig(RS) ~ 1e15`` and with ``||R||, ||S|| <= 1e8`` the LMI optimum is ~6.8e3, not 2.208.
 """
 
 from __future__ import annotations
@@ -277,6 +288,7 @@ def hinfsyn_lmi(
     bound: float = 1e8,
     certify: bool = True,
     verbose: bool = False,
+    riccati_fallback: bool = True,
 ) -> HinfResult:
     """H-infinity output-feedback synthesis by the LMIs of [1], with a verified result.
 
@@ -305,6 +317,9 @@ def hinfsyn_lmi(
         Build a bounded-real certificate of the closed loop (``synthesis.certify``).
     verbose : bool
         Print one line per SDP solved.
+    riccati_fallback : bool
+        On failure, or an LMI gamma > 1.1 x the Riccati gamma, return the verified Riccati controller
+        of a regular problem (module docstring).
 
     Returns
     -------
@@ -413,10 +428,18 @@ def hinfsyn_lmi(
             "certificate": cert_note,
             "max_closed_loop_real_part": float(poles.real.max()) if poles.size else None,
         }
-        return HinfResult(
+        diagnostics["route"] = "lmi"
+        res = HinfResult(
             K=K, gamma=gamma, gamma_lmi=max(rs.gamma, 0.0), closed_loop=cl, certificate=cert, order=k,
             R=T @ cond.R @ T.T, S=Ti.T @ cond.S @ Ti, plant=plant, diagnostics=diagnostics,
         )  # fmt: skip
+        alt = _riccati_route(plant, gamma_tol, certify, [], gamma) if riccati_fallback else None
+        return alt if alt is not None and gamma > 1.1 * alt.gamma else res
+    # only after a real LMI attempt: a budget too small to try anything stays a SolverError
+    tried = bool(log.entries)
+    alt = _riccati_route(plant, gamma_tol, certify, failures, None) if riccati_fallback and tried else None
+    if alt is not None:
+        return alt
     retries = max(n_trials - 1, 0)
     all_infeasible = bool(prepared) and all(p == "infeasible" for p in prepared.values())
     statuses = "; ".join(failures)
@@ -431,6 +454,24 @@ def hinfsyn_lmi(
         f"{time.perf_counter() - t_start:.1f} s: {statuses}. Try a larger time_limit, backoff or gamma_tol",
         status=log.entries[-1]["status"] if log.entries else None,
     )
+
+
+def _riccati_route(plant: GeneralizedPlant, gamma_tol: float, certify: bool, failures: list[str],
+                   lmi_gamma: float | None) -> HinfResult | None:
+    """The verified Glover-Doyle controller of a regular problem (Riccati fallback), else None."""
+    # lazy import: hinf_riccati imports HinfResult from this module
+    from .hinf_riccati import hinfsyn_riccati, regularity_defects
+
+    if regularity_defects(plant):
+        return None
+    try:
+        res = hinfsyn_riccati(plant, gamma_tol=gamma_tol)
+    except SynthesisError:
+        return None
+    cert, note = _certificate(res.closed_loop, res.gamma) if certify else (None, "not requested")
+    diagnostics = {**res.diagnostics, "lmi_failures": list(failures), "lmi_gamma": lmi_gamma,
+                   "certificate": note}
+    return HinfResult(**{**res.__dict__, "certificate": cert, "diagnostics": diagnostics})
 
 
 def mixsyn(

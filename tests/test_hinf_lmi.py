@@ -74,13 +74,15 @@ def test_sp_example_3_8_mimo(wb1, wb2, published):
     assert res.gamma == pytest.approx(published, rel=5e-3)
 
 
-@pytest.mark.xfail(strict=True, raises=SolverError,
-                   reason="known gap: W1 has DC gain 1e8; with ||R||, ||S|| <= 1e8 the LMI optimum is "
-                          "~6.8e3 (not 2.21) and larger bounds make Clarabel fail; SB10AD's own "
-                          "controller for this problem gives an unstable closed loop")
 def test_sp_example_2_11_stiff_weight():
+    # W1 has DC gain 1e8: with ||R||, ||S|| <= 1e8 the LMI optimum is ~6.8e3 (not 2.21) and larger
+    # bounds make Clarabel fail; the problem is regular, so the Riccati fallback (Glover-Doyle,
+    # synthesis.hinf_riccati) gives the verified controller. SB10AD's 2.2083: its own controller is
+    # stable (G-K loop poles max Re -0.1 by control.feedback); lft + eig of that 9-state closed loop
+    # shows a spurious +1.42 from the controller pole at -8.6e7.
     res = mixsyn(G_SP, W1_STIFF, 1, time_limit=5)
     _check_verified(res)
+    assert res.diagnostics["route"] == "riccati"
     assert res.gamma == pytest.approx(2.2083, rel=5e-3)
 
 
