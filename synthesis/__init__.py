@@ -13,7 +13,7 @@ _EXPORTS: dict[str, str] = {
     "SynthesisError": "errors",
     "InfeasibleError": "errors",
     "SolverError": "errors",
-    "hinfsyn_lmi": "hinf_lmi", "mixsyn": "hinf_lmi", "HinfResult": "hinf_lmi", "GeneralizedPlant": "plant", "augw": "plant", "lft": "plant",
+    "hinfsyn_lmi": "hinf_lmi", "hinfsyn_riccati": "hinf_riccati", "mixsyn": "hinf_lmi", "HinfResult": "hinf_lmi", "GeneralizedPlant": "plant", "augw": "plant", "lft": "plant",
     "hinfnorm": "norms", "h2norm": "norms", "sigma": "norms", "NormResult": "norms",
     "Certificate": "certify", "bounded_real_certificate": "certify", "certify_hinf": "certify", "verify_json": "certify", "solve_sdp": "lmi",
     "controller_to_json": "serialize", "controller_from_json": "serialize", "save_controller": "serialize", "load_controller": "serialize", "discretize": "serialize", "controller_to_c": "serialize",
