@@ -108,9 +108,28 @@ def test_random_regular_plants_against_sb10ad(seed):
     res = hinfsyn_riccati(P)
     _check_verified(res)
     gam, achieved = _sb10ad(P)
-    assert res.gamma_lmi == pytest.approx(gam, rel=5e-3)
-    if achieved is not None:  # the Riccati optimum bounds any stabilising controller's norm from below
-        assert res.gamma_lmi <= achieved * (1 + 1e-3)
+    assert achieved is not None
+    # the Riccati optimum bounds any stabilising controller's norm from below, SB10AD's included
+    assert res.gamma_lmi <= achieved * (1 + 1e-3)
+    if achieved <= gam * (1 + 1e-4):  # SB10AD consistent with its own controller
+        assert res.gamma_lmi == pytest.approx(gam, rel=5e-3)
+    else:  # SB10AD sometimes reports a gamma its controller misses (32 of 100 seeds at n = 5)
+        assert res.gamma < achieved
+
+
+@pytest.mark.parametrize("seed", [0, 22])
+def test_random_regular_plants_against_lmi(seed):
+    # seeds where SB10AD's reported gamma is wrong (0.096 / 0.121, its controller gives 64.4 / 16.4):
+    # the independent Gahinet-Apkarian LMI optimum is the reference
+    from synthesis.hinf_lmi import hinfsyn_lmi
+
+    P = _random_regular_plant(seed, n=5, nw=3, nz=3)
+    res = hinfsyn_riccati(P)
+    _check_verified(res)
+    lmi = hinfsyn_lmi(P, certify=False, riccati_fallback=False)
+    assert lmi.diagnostics["route"] == "lmi"
+    assert res.gamma_lmi == pytest.approx(lmi.gamma_lmi, rel=5e-3)
+    assert res.gamma <= lmi.gamma * (1 + 1e-3)
 
 
 def test_random_regular_plant_lower_bound_and_d22():
