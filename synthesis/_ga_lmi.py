@@ -262,10 +262,138 @@ def minimise_gamma(P: GeneralizedPlant, pr: Projections, bound: float, solver: s
     cons = ga_constraints(P, pr, R, S, g)
     cons += [R << bound * np.eye(n), S << bound * np.eye(n)]
     prob = cp.Problem(cp.Minimize(g), cons)
+    t0 = time.perf_counter()
     status = solve(prob, "gamma_min", solver, log, time_limit, verbose)
-    if status not in _SOLUTION_OK or g.value is None:
+    raw = float(g.value) if status in _SOLUTION_OK and g.value is not None else None
+    if status == "optimal" and raw is not None:
+        sol = RSSolution(R=np.asarray(R.value), S=np.asarray(S.value), gamma=raw, status=status)
+        if n > _BISECTION_MAX_N:
+            return sol
+        # probe: strictly feasible just above the optimum? (fails when the optimum is attained only
+        # on a face without strict feasibility, e.g. D12 = 0 and D21 = 0 on COMPleib PAS)
+        probe = strict_margin(P, pr, raw + _PROBE * max(abs(raw), 1e-8), bound, solver, log,
+                              None if time_limit is None else time_limit - (time.perf_counter() - t0),
+                              verbose, stage="probe")
+        if probe is not None:
+            return sol
+    # an inaccurate optimum (or a failed solve, or a non-strict optimum) of a singular problem can lie
+    # far below any gamma at which the LMIs are strictly feasible: nothing would then verify. Small
+    # plants: bisection on the strict feasibility test.
+    if n <= _BISECTION_MAX_N:
+        remaining = None if time_limit is None else time_limit - (time.perf_counter() - t0)
+        bis = bisect_gamma(P, pr, bound, solver, log, remaining, verbose, start=raw)
+        if bis is not None:
+            return bis
+    if raw is None:
         return status
-    return RSSolution(R=np.asarray(R.value), S=np.asarray(S.value), gamma=float(g.value), status=status)
+    return RSSolution(R=np.asarray(R.value), S=np.asarray(S.value), gamma=raw, status=status)
+
+
+_BISECTION_MAX_N = 12
+_PROBE = 2e-3  # relative gamma of the strict-feasibility probe (hinf_lmi's default back-off)
+
+
+def strict_margin(P: GeneralizedPlant, pr: Projections, gamma: float, bound: float, solver: str,
+                  log: SolveLog, time_limit: float | None, verbose: bool,
+                  stage: str = "feasibility") -> RSSolution | None:
+    """Strict feasibility of eqs. (4.6)-(4.8) at a fixed gamma with ``R, S <= bound I``.
+
+    Maximises the common margin t (eqs. (4.6), (4.7) ``<= -t I``, eq. (4.8) ``>= t I``, ``t <= 1``).
+    The answer (``optimal`` or ``optimal_inaccurate``) is accepted only when the three inequalities,
+    re-evaluated in NumPy at the returned R, S, hold strictly: smallest eigenvalue of each
+    ``-(4.6)``, ``-(4.7)``, ``(4.8)`` above ``1e-13 max(1, ||.||)`` (above rounding, not above the
+    solver's tolerance: on singular problems R or S reach the bound and the achievable absolute margin
+    is tiny, e.g. ``t ~ 7e-5`` with ``||S|| ~ 1e8`` on COMPleib FS). Else None. This is a
+    bracketing test only; every controller is verified afterwards.
+    """
+    n = P.nx
+    R = cp.Variable((n, n), symmetric=True)
+    S = cp.Variable((n, n), symmetric=True)
+    t = cp.Variable()
+    cons = ga_constraints(P, pr, R, S, gamma, margin=t)
+    cons += [R << bound * np.eye(n), S << bound * np.eye(n), t <= 1.0]
+    status = solve(cp.Problem(cp.Maximize(t), cons), stage, solver, log, time_limit, verbose)
+    if status not in _SOLUTION_OK or t.value is None or R.value is None:
+        return None
+    Rv, Sv, tv = np.asarray(R.value), np.asarray(S.value), float(t.value)
+    for con in cons[:3]:
+        # con: expr >> 0 with expr = (margin-free matrix) - t I
+        M = np.asarray(con.expr.value, dtype=float)
+        M = 0.5 * (M + M.T) + tv * np.eye(M.shape[0])
+        if not np.all(np.isfinite(M)):
+            return None
+        if np.linalg.eigvalsh(M)[0] <= 1e-13 * max(1.0, np.linalg.norm(M, 2)):
+            return None
+    # the strict inequalities were re-checked above: a certified feasible point at this gamma, but
+    # not an optimum (status "strict": hinf_lmi still refines it like an inaccurate optimum)
+    return RSSolution(R=Rv, S=Sv, gamma=gamma, status="strict", t=tv)
+
+
+def bisect_gamma(P: GeneralizedPlant, pr: Projections, bound: float, solver: str, log: SolveLog,
+                 time_limit: float | None, verbose: bool, start: float | None = None,
+                 rel_tol: float = 1e-3, max_expand: int = 12) -> RSSolution | None:
+    """Smallest gamma (to ``rel_tol``) at which :func:`strict_margin` certifies eqs. (4.6)-(4.8).
+
+    The fallback of :func:`minimise_gamma` when the gamma minimisation is not ``optimal``: singular
+    problems (``D21 = 0`` or ``D12 = 0``), where the infimum is approached only as R or S reach the
+    bound and Clarabel's "almost solved" optimum can lie far below every strictly feasible gamma.
+    Upper bracket: ``start`` (or 1) times 2, 4, 16, ... until strictly feasible; lower bracket: the
+    last infeasible value (or ``start``); then bisection on ``log(gamma)``. The returned gamma is
+    strictly feasible (an upper bound on the infimum with this bound, tight to ``rel_tol``), its
+    ``status`` is ``"strict"`` (certified feasible point, not a solver optimum); R and S are the
+    interior solution found there.
+
+    Returns
+    -------
+    RSSolution or None
+        None when no strictly feasible gamma was found within the expansion or the time budget.
+    """
+    t0 = time.perf_counter()
+
+    def left() -> float | None:
+        return None if time_limit is None else time_limit - (time.perf_counter() - t0)
+
+    def expired() -> bool:
+        return time_limit is not None and time.perf_counter() - t0 > time_limit
+
+    g0 = start if start is not None and np.isfinite(start) and start > 0 else 1.0
+    hi_sol = strict_margin(P, pr, g0, bound, solver, log, left(), verbose)
+    lo = 0.0
+    hi = g0
+    if hi_sol is None:
+        lo, factor = g0, 2.0
+        for _ in range(max_expand):
+            if expired():
+                return None
+            hi = g0 * factor
+            hi_sol = strict_margin(P, pr, hi, bound, solver, log, left(), verbose)
+            if hi_sol is not None:
+                break
+            lo, factor = hi, factor * factor if factor < 1e3 else factor * 1e3
+        if hi_sol is None:
+            return None
+    if lo == 0.0:
+        # start was already strictly feasible: a lower bracket below it
+        lo = hi
+        for _ in range(max_expand):
+            if expired():
+                return hi_sol
+            trial = lo / 4.0
+            sol = strict_margin(P, pr, trial, bound, solver, log, left(), verbose)
+            if sol is None:
+                lo = trial
+                break
+            hi, hi_sol, lo = trial, sol, trial
+        else:
+            return hi_sol
+    while hi > lo * (1.0 + rel_tol) and not expired():
+        mid = float(np.sqrt(lo * hi)) if lo > 0 else 0.5 * hi
+        sol = strict_margin(P, pr, mid, bound, solver, log, left(), verbose)
+        if sol is None:
+            lo = mid
+        else:
+            hi, hi_sol = mid, sol
+    return hi_sol
 
 
 def condition_rs(P: GeneralizedPlant, pr: Projections, gamma: float, bound: float, solver: str,
@@ -288,7 +416,13 @@ def condition_rs(P: GeneralizedPlant, pr: Projections, gamma: float, bound: floa
     cons += [R << nu * np.eye(n), S << nu * np.eye(n), nu <= bound]
     status = solve(cp.Problem(cp.Minimize(nu), cons), "size", solver, log, time_limit, verbose)
     if status not in _SOLUTION_OK or nu.value is None:
-        return status
+        # the size SDP fails on some singular problems where the margin SDP with ``R, S <= bound I``
+        # succeeds: its interior solution is used (strictly feasible by the test of strict_margin)
+        remaining = None if time_limit is None else time_limit - (time.perf_counter() - t0)
+        if remaining is not None and remaining <= 0:
+            return status
+        sol = strict_margin(P, pr, gamma, bound, solver, log, remaining, verbose, stage="condition")
+        return sol if sol is not None else status
     nu_min = max(float(nu.value), 1e-12)
     last = "no attempt"
     for factor in (growth, 10 * growth, 100 * growth):
