@@ -265,28 +265,27 @@ def minimise_gamma(P: GeneralizedPlant, pr: Projections, bound: float, solver: s
     t0 = time.perf_counter()
     status = solve(prob, "gamma_min", solver, log, time_limit, verbose)
     raw = float(g.value) if status in _SOLUTION_OK and g.value is not None else None
-    if status == "optimal" and raw is not None:
+    if raw is not None:
         sol = RSSolution(R=np.asarray(R.value), S=np.asarray(S.value), gamma=raw, status=status)
         if n > _BISECTION_MAX_N:
             return sol
-        # probe: strictly feasible just above the optimum? (fails when the optimum is attained only
-        # on a face without strict feasibility, e.g. D12 = 0 and D21 = 0 on COMPleib PAS)
+        # probe: strictly feasible just above the (possibly inaccurate) optimum? Fails when the
+        # optimum is attained only on a face without strict feasibility (D12 = 0 and D21 = 0 on
+        # COMPleib PAS) or lies far below it (the "almost solved" 1810 on FS, strict only ~1e5)
         probe = strict_margin(P, pr, raw + _PROBE * max(abs(raw), 1e-8), bound, solver, log,
                               None if time_limit is None else time_limit - (time.perf_counter() - t0),
                               verbose, stage="probe")
         if probe is not None:
             return sol
-    # an inaccurate optimum (or a failed solve, or a non-strict optimum) of a singular problem can lie
-    # far below any gamma at which the LMIs are strictly feasible: nothing would then verify. Small
-    # plants: bisection on the strict feasibility test.
-    if n <= _BISECTION_MAX_N:
-        remaining = None if time_limit is None else time_limit - (time.perf_counter() - t0)
-        bis = bisect_gamma(P, pr, bound, solver, log, remaining, verbose, start=raw)
-        if bis is not None:
-            return bis
     if raw is None:
+        # a failed solve: the status goes back to hinf_lmi, whose next plans (smaller bound, other
+        # coordinates) do better than a bisection started from nothing (COMPleib NN9, AC18)
         return status
-    return RSSolution(R=np.asarray(R.value), S=np.asarray(S.value), gamma=raw, status=status)
+    # an inaccurate or non-strict optimum of a singular problem can lie far below any gamma at which
+    # the LMIs are strictly feasible: nothing would then verify. Bisection on the strict test.
+    remaining = None if time_limit is None else time_limit - (time.perf_counter() - t0)
+    bis = bisect_gamma(P, pr, bound, solver, log, remaining, verbose, start=raw)
+    return bis if bis is not None else sol
 
 
 _BISECTION_MAX_N = 12
