@@ -8,6 +8,12 @@ the controller solves the closed-loop bounded-real inequality (the "third LMI", 
 closed-loop Lyapunov matrix built from R and S, Lemma 4.2).
 
 All functions here work on a plant with ``D22 = 0`` already scaled by :func:`scale_plant`.
+
+Singular problems (``D21 = 0`` and/or ``D12 = 0``, e.g. COMPleib FS, PAS, TG1): the gamma optimum
+reported by the SDP solver can lie far below every gamma at which eqs. (4.6)-(4.8) hold strictly
+(only then does a controller exist). On plants with ``n <= 12``, :func:`minimise_gamma` therefore
+probes strict feasibility just above its optimum (:func:`strict_margin`, a NumPy re-check of the
+three inequalities) and, when the probe fails, bisects gamma on that test (:func:`bisect_gamma`).
 """
 
 from __future__ import annotations
