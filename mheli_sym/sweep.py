@@ -195,14 +195,17 @@ def dask_client(address: str) -> tuple[Any, Any]:
 
 
 def check_dask(address: str) -> None:
-    """Raise :class:`SweepError` unless dask.distributed imports and ``address`` is a valid choice."""
+    """Raise :class:`SweepError` unless ``address`` is a valid choice and dask.distributed imports.
+
+    The address is checked first: a typo is reported as such whether or not dask is installed.
+    """
+    if not isinstance(address, str) or not (address == "local" or address.startswith(("tcp://", "tls://"))):
+        raise SweepError(f"dask address must be 'local' or 'tcp://HOST:PORT', got {address!r}")
     try:
         import distributed  # noqa: F401
     except ImportError:
         raise SweepError("--dask needs the optional dask extra: pip install 'mheli-sym[dask]' "
                          "(dask and distributed)") from None
-    if not isinstance(address, str) or not (address == "local" or address.startswith(("tcp://", "tls://"))):
-        raise SweepError(f"dask address must be 'local' or 'tcp://HOST:PORT', got {address!r}")
 
 
 def _dask_client(address: str) -> tuple[Any, Any]:
