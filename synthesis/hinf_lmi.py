@@ -60,7 +60,7 @@ import numpy as np
 from . import _ga_lmi as ga
 from .errors import InfeasibleError, SolverError, SynthesisError
 from .norms import hinfnorm
-from .plant import GeneralizedPlant, augw, lft
+from .plant import GeneralizedPlant, as_generalized_plant, augw, lft
 
 __all__ = ["HinfResult", "hinfsyn_lmi", "mixsyn"]
 
@@ -344,14 +344,7 @@ def hinfsyn_lmi(
     True
     """
     t_start = time.perf_counter()
-    if isinstance(P, GeneralizedPlant):
-        plant = P
-        if (nmeas is not None and nmeas != plant.ny) or (ncon is not None and ncon != plant.nu):
-            raise SynthesisError(f"nmeas/ncon = {nmeas}/{ncon} do not match the plant ({plant.ny}/{plant.nu})")
-    else:
-        if nmeas is None or ncon is None:
-            raise SynthesisError("nmeas and ncon are required when P is a StateSpace")
-        plant = GeneralizedPlant.from_statespace(P, nmeas, ncon)
+    plant = as_generalized_plant(P, nmeas, ncon)
     gamma_tol = _check_positive("gamma_tol", gamma_tol, 1.0)
     backoff = _check_positive("backoff", backoff, 0.1)
     time_limit = _check_positive("time_limit", time_limit)

@@ -43,7 +43,7 @@ import scipy.linalg as sla
 from .errors import InfeasibleError, SolverError, SynthesisError
 from .hinf_lmi import HinfResult
 from .norms import hinfnorm
-from .plant import GeneralizedPlant, lft
+from .plant import GeneralizedPlant, as_generalized_plant, lft
 
 __all__ = ["hinfsyn_riccati", "regularity_defects"]
 
@@ -322,14 +322,7 @@ def hinfsyn_riccati(
         No central controller verified within ``max_backoff``.
     """
     t0 = time.perf_counter()
-    if isinstance(P, GeneralizedPlant):
-        plant = P
-        if (nmeas is not None and nmeas != plant.ny) or (ncon is not None and ncon != plant.nu):
-            raise SynthesisError(f"nmeas/ncon = {nmeas}/{ncon} do not match the plant ({plant.ny}/{plant.nu})")
-    else:
-        if nmeas is None or ncon is None:
-            raise SynthesisError("nmeas and ncon are required when P is a StateSpace")
-        plant = GeneralizedPlant.from_statespace(P, nmeas, ncon)
+    plant = as_generalized_plant(P, nmeas, ncon)
     for name, v in (("tol", tol), ("gamma_tol", gamma_tol), ("max_backoff", max_backoff),
                     ("gamma_max", gamma_max)):
         if isinstance(v, bool) or not isinstance(v, (int, float)) or not np.isfinite(v) or v <= 0:

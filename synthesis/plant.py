@@ -23,7 +23,7 @@ import numpy as np
 
 from .errors import SynthesisError
 
-__all__ = ["GeneralizedPlant", "augw", "lft"]
+__all__ = ["GeneralizedPlant", "as_generalized_plant", "augw", "lft"]
 
 
 def _names(sys: control.StateSpace, kind: str, n: int, prefix: str) -> tuple[str, ...]:
@@ -232,6 +232,24 @@ class GeneralizedPlant:
         for key, value in self.__dict__.items():
             out[key] = value.tolist() if isinstance(value, np.ndarray) else list(value)
         return out
+
+
+def as_generalized_plant(P: Any, nmeas: int | None, ncon: int | None) -> GeneralizedPlant:
+    """``P`` as a :class:`GeneralizedPlant`: a GeneralizedPlant as it is (``nmeas``/``ncon``, when given,
+    must match it), or a StateSpace partitioned with its last ``nmeas`` outputs and ``ncon`` inputs.
+
+    Raises
+    ------
+    SynthesisError
+        ``nmeas``/``ncon`` missing for a StateSpace, or not matching a GeneralizedPlant.
+    """
+    if isinstance(P, GeneralizedPlant):
+        if (nmeas is not None and nmeas != P.ny) or (ncon is not None and ncon != P.nu):
+            raise SynthesisError(f"nmeas/ncon = {nmeas}/{ncon} do not match the plant ({P.ny}/{P.nu})")
+        return P
+    if nmeas is None or ncon is None:
+        raise SynthesisError("nmeas and ncon are required when P is a StateSpace")
+    return GeneralizedPlant.from_statespace(P, nmeas, ncon)
 
 
 def lft(P: GeneralizedPlant, K: control.StateSpace) -> control.StateSpace:

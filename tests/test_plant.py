@@ -74,3 +74,21 @@ def test_lft_against_feedback_formula():
     ref = control.ss(-1.5, 0.5, 0.5, -0.5)
     assert _tf_diff_norm(cl, ref) < 1e-12
     assert abs(hinfnorm(cl).value - hinfnorm(ref).value) < 1e-9
+
+
+def test_as_generalized_plant_checks_the_partition():
+    import control as _ct
+    import pytest as _pytest
+
+    from synthesis.errors import SynthesisError as _SE
+    from synthesis.plant import GeneralizedPlant as _GP
+    from synthesis.plant import as_generalized_plant
+
+    P = _ct.ss(-1, [[1, 1]], [[1], [1]], [[0, 1], [1, 0]])
+    gp = as_generalized_plant(P, 1, 1)
+    assert isinstance(gp, _GP) and (gp.ny, gp.nu) == (1, 1)
+    assert as_generalized_plant(gp, None, None) is gp
+    with _pytest.raises(_SE, match="do not match the plant"):
+        as_generalized_plant(gp, 2, 1)
+    with _pytest.raises(_SE, match="nmeas and ncon are required"):
+        as_generalized_plant(P, None, 1)
