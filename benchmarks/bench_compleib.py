@@ -15,7 +15,6 @@ import json
 import os
 import pathlib
 import sys
-import tempfile
 import time
 import warnings
 
@@ -27,6 +26,7 @@ sys.path.insert(0, str(REPO))
 from synthesis.errors import InfeasibleError, SynthesisError  # noqa: E402
 from synthesis.hinf_lmi import hinfsyn_lmi  # noqa: E402
 from synthesis.plant import GeneralizedPlant  # noqa: E402
+from synthesis.serialize import write_atomic  # noqa: E402
 
 DATA = REPO / "data" / "compleib"
 RESULTS = REPO / "benchmarks" / "results"
@@ -43,10 +43,7 @@ def load_plant(name: str, data: dict) -> GeneralizedPlant:
 
 def _atomic_write(path: pathlib.Path, text: str) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name, suffix=".tmp")
-    with os.fdopen(fd, "w") as fh:
-        fh.write(text)
-    os.replace(tmp, path)
+    write_atomic(path, text)
 
 
 def run_one(name: str, data: dict, ref: dict, time_limit: float) -> dict:

@@ -20,7 +20,6 @@ import json
 import os
 import pathlib
 import sys
-import tempfile
 import time
 import warnings
 from collections.abc import Callable
@@ -37,6 +36,7 @@ from synthesis.errors import SynthesisError  # noqa: E402
 from synthesis.hinf_lmi import hinfsyn_lmi  # noqa: E402
 from synthesis.norms import hinfnorm  # noqa: E402
 from synthesis.plant import GeneralizedPlant, augw, lft  # noqa: E402
+from synthesis.serialize import write_atomic  # noqa: E402
 
 s = control.tf([1, 0], [1])
 
@@ -195,10 +195,7 @@ def _fmt(v: Any) -> str:
 
 def _atomic_write(path: pathlib.Path, text: str) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name, suffix=".tmp")
-    with os.fdopen(fd, "w") as fh:
-        fh.write(text)
-    os.replace(tmp, path)
+    write_atomic(path, text)
 
 
 def main(argv: list[str] | None = None) -> int:
