@@ -60,7 +60,7 @@ import numpy as np
 from . import _ga_lmi as ga
 from .errors import InfeasibleError, SolverError, SynthesisError
 from .norms import hinfnorm
-from .plant import GeneralizedPlant, as_generalized_plant, augw, lft
+from .plant import GeneralizedPlant, as_generalized_plant, augw, controller_undoing_loop_shift, lft
 
 __all__ = ["HinfResult", "hinfsyn_lmi", "mixsyn"]
 
@@ -147,16 +147,7 @@ def _controller(theta: np.ndarray, k: int, sc: ga.Scaling, P: GeneralizedPlant) 
     """Unscale ``Theta = [Ak Bk; Ck Dk]`` of the scaled D22 = 0 plant and undo the loop shift."""
     Ak, Bk = theta[:k, :k], theta[:k, k:] @ sc.Dy
     Ck, Dk = sc.Du @ theta[k:, :k], sc.Du @ theta[k:, k:] @ sc.Dy
-    if np.any(P.D22):
-        # u = Ck xk + Dk (y - D22 u)  ->  u = E^-1 (Ck xk + Dk y), E = I + Dk D22          [2]
-        E = np.eye(P.nu) + Dk @ P.D22
-        if np.linalg.cond(E) > 1e12:
-            raise SynthesisError("loop shifting failed: I + Dk D22 is singular for the designed K0")
-        Ei = np.linalg.inv(E)
-        Ck, Dk = Ei @ Ck, Ei @ Dk
-        Ak, Bk = Ak - Bk @ P.D22 @ Ck, Bk - Bk @ P.D22 @ Dk
-    return control.ss(Ak, Bk, Ck, Dk, inputs=list(P.y_names), outputs=list(P.u_names),
-                      states=[f"xK[{i}]" for i in range(k)])
+    return controller_undoing_loop_shift(P, Ak, Bk, Ck, Dk, "designed K0")  # [2]
 
 
 def _certificate(closed_loop: control.StateSpace, gamma: float) -> tuple[Any, str]:

@@ -43,7 +43,7 @@ import scipy.linalg as sla
 from .errors import InfeasibleError, SolverError, SynthesisError
 from .hinf_lmi import HinfResult
 from .norms import hinfnorm
-from .plant import GeneralizedPlant, as_generalized_plant, lft
+from .plant import GeneralizedPlant, as_generalized_plant, controller_undoing_loop_shift, lft
 
 __all__ = ["hinfsyn_riccati", "regularity_defects"]
 
@@ -263,16 +263,7 @@ def _central(N: _Normalised, gamma: float, X: np.ndarray, Y: np.ndarray, Ri: np.
 def _controller(N: _Normalised, P: GeneralizedPlant, Ak, Bk, Ck, Dk) -> control.StateSpace:
     """Map back: ``u = Ru u_s``, ``y_s = Ry y``, then undo the loop shift ``D22 -> 0`` [3]."""
     Ck, Dk, Bk = N.Ru @ Ck, N.Ru @ Dk @ N.Ry, Bk @ N.Ry
-    if np.any(P.D22):
-        E = np.eye(P.nu) + Dk @ P.D22
-        if np.linalg.cond(E) > 1e12:
-            raise SynthesisError("loop shifting failed: I + Dk D22 is singular for the central controller")
-        Ei = np.linalg.inv(E)
-        Ck, Dk = Ei @ Ck, Ei @ Dk
-        Ak, Bk = Ak - Bk @ P.D22 @ Ck, Bk - Bk @ P.D22 @ Dk
-    k = Ak.shape[0]
-    return control.ss(Ak, Bk, Ck, Dk, inputs=list(P.y_names), outputs=list(P.u_names),
-                      states=[f"xK[{i}]" for i in range(k)])
+    return controller_undoing_loop_shift(P, Ak, Bk, Ck, Dk, "central controller")
 
 
 # --------------------------------------------------------------------------- public

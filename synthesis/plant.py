@@ -23,7 +23,7 @@ import numpy as np
 
 from .errors import SynthesisError
 
-__all__ = ["GeneralizedPlant", "as_generalized_plant", "augw", "lft"]
+__all__ = ["GeneralizedPlant", "as_generalized_plant", "augw", "controller_undoing_loop_shift", "lft"]
 
 
 def _names(sys: control.StateSpace, kind: str, n: int, prefix: str) -> tuple[str, ...]:
@@ -250,6 +250,30 @@ def as_generalized_plant(P: Any, nmeas: int | None, ncon: int | None) -> General
     if nmeas is None or ncon is None:
         raise SynthesisError("nmeas and ncon are required when P is a StateSpace")
     return GeneralizedPlant.from_statespace(P, nmeas, ncon)
+
+
+def controller_undoing_loop_shift(P: GeneralizedPlant, Ak: np.ndarray, Bk: np.ndarray, Ck: np.ndarray,
+                                  Dk: np.ndarray, what: str = "controller") -> control.StateSpace:
+    """The controller ``y -> u`` of ``P`` from one ``(Ak, Bk, Ck, Dk)`` designed for ``P`` with D22 = 0.
+
+    Loop shifting (Safonov, Limebeer & Chiang 1989): ``u = Ck xk + Dk (y - D22 u)`` gives
+    ``u = E^-1 (Ck xk + Dk y)`` with ``E = I + Dk D22``. Signal names come from ``P``'s y and u.
+
+    Raises
+    ------
+    SynthesisError
+        ``I + Dk D22`` is singular (condition number > 1e12); ``what`` names the controller in the message.
+    """
+    if np.any(P.D22):
+        E = np.eye(P.nu) + Dk @ P.D22
+        if np.linalg.cond(E) > 1e12:
+            raise SynthesisError(f"loop shifting failed: I + Dk D22 is singular for the {what}")
+        Ei = np.linalg.inv(E)
+        Ck, Dk = Ei @ Ck, Ei @ Dk
+        Ak, Bk = Ak - Bk @ P.D22 @ Ck, Bk - Bk @ P.D22 @ Dk
+    k = Ak.shape[0]
+    return control.ss(Ak, Bk, Ck, Dk, inputs=list(P.y_names), outputs=list(P.u_names),
+                      states=[f"xK[{i}]" for i in range(k)])
 
 
 def lft(P: GeneralizedPlant, K: control.StateSpace) -> control.StateSpace:
