@@ -74,6 +74,49 @@ def run_one(name: str, data: dict, ref: dict, time_limit: float) -> dict:
     return row
 
 
+def lmi_reference(name: str, data: dict) -> dict:
+    """The LMI optimum of one plant by the gamma minimisation alone, without a time limit.
+
+    ``synthesis._ga_lmi.minimise_gamma`` (Gahinet-Apkarian eqs. 4.6-4.8, ``R, S <= 1e8 I``, Clarabel)
+    on the plant scaled by ``synthesis._ga_lmi.scale_plant``; no controller is built. On plants with
+    n <= 12 ``minimise_gamma`` also probes strict feasibility just above the optimum (and bisects on
+    it when the probe fails), so ``gamma`` is then a strictly feasible value; ``gamma_min_raw`` is the
+    solver's optimum of the first SDP.
+    """
+    from synthesis import _ga_lmi as ga
+
+    P = load_plant(name, data)
+    Ps, _ = ga.scale_plant(P)
+    pr = ga.projections(Ps)
+    log = ga.SolveLog()
+    t0 = time.perf_counter()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        rs = ga.minimise_gamma(Ps, pr, 1e8, "CLARABEL", log, None, False)
+    elapsed = time.perf_counter() - t0
+    first = log.entries[0] if log.entries else {}
+    return {
+        "plant": name, "nx": P.nx,
+        "gamma": None if isinstance(rs, str) else float(rs.gamma),
+        "status": rs if isinstance(rs, str) else rs.status,
+        "gamma_min_raw": first.get("objective"), "gamma_min_status": first.get("status"),
+        "gamma_min_iterations": first.get("iterations"), "sdps": len(log.entries),
+        "time_s": elapsed, "date": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
+        "loadavg": os.getloadavg()[0],
+        "method": "synthesis._ga_lmi.minimise_gamma(scale_plant(P), bound=1e8, CLARABEL, no time limit)",
+    }  # fmt: skip
+
+
+def update_lmi_reference(names: list[str], data: dict, path: pathlib.Path) -> None:
+    """Compute :func:`lmi_reference` for ``names`` one at a time and merge them into ``path`` (JSON)."""
+    ref = json.loads(path.read_text()) if path.exists() else {}
+    for name in names:
+        row = lmi_reference(name, data)
+        print(json.dumps(row), flush=True)
+        ref[name] = row
+        _atomic_write(path, json.dumps(ref, indent=1, sort_keys=True) + "\n")
+
+
 def _fmt(v: object) -> str:
     if v is None:
         return "-"

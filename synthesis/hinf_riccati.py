@@ -169,9 +169,14 @@ def _stabilising_solution(H: np.ndarray, n: int) -> np.ndarray | str:
     scale = max(1.0, np.abs(lam).max())
     if np.min(np.abs(lam.real)) <= 1e-9 * scale:
         return "Hamiltonian has imaginary-axis eigenvalues"
-    Tm, U, sdim = sla.schur(H, output="real", sort="lhp")
+    # diagonal balancing first (H = D Hb D^-1): with cheap sensing or control (regularised singular
+    # problems, entries ~ 1/eps^2) the unbalanced reordering moves slow eigenvalues across the axis
+    Hb, (dscale, _) = sla.matrix_balance(H, permute=False, separate=True)
+    Tm, U, sdim = sla.schur(Hb, output="real", sort="lhp")
     if sdim != n:
         return f"stable invariant subspace has dimension {sdim}, not {n}"
+    U = dscale[:, None] * U[:, :n]
+    U = np.linalg.qr(U)[0]  # orthonormal basis of the same subspace
     U11, U21 = U[:n, :n], U[n:, :n]
     if np.linalg.cond(U11) > 1e14:
         return "U11 singular (no stabilising solution)"
@@ -276,6 +281,7 @@ def hinfsyn_riccati(
     gamma_tol: float = 0.02,
     max_backoff: float = 0.02,
     gamma_max: float = 1e8,
+    time_limit: float | None = None,
 ) -> HinfResult:
     """H-infinity synthesis by the Glover-Doyle two-Riccati formulas with gamma bisection, verified.
 
@@ -294,6 +300,9 @@ def hinfsyn_riccati(
         central controller does not verify (ill-conditioning of ``I - Y X / gamma^2``).
     gamma_max : float
         Largest gamma searched.
+    time_limit : float or None
+        Wall-clock budget [s], checked before every Riccati evaluation (one evaluation costs a few
+        ms at n = 30); None: no limit.
 
     Returns
     -------
@@ -310,12 +319,14 @@ def hinfsyn_riccati(
     InfeasibleError
         No gamma up to ``gamma_max`` is feasible.
     SolverError
-        No central controller verified within ``max_backoff``.
+        No central controller verified within ``max_backoff``, or ``time_limit`` exceeded.
     """
     t0 = time.perf_counter()
     plant = as_generalized_plant(P, nmeas, ncon)
-    for name, v in (("tol", tol), ("gamma_tol", gamma_tol), ("max_backoff", max_backoff),
-                    ("gamma_max", gamma_max)):
+    checked = [("tol", tol), ("gamma_tol", gamma_tol), ("max_backoff", max_backoff), ("gamma_max", gamma_max)]
+    if time_limit is not None:
+        checked.append(("time_limit", time_limit))
+    for name, v in checked:
         if isinstance(v, bool) or not isinstance(v, (int, float)) or not np.isfinite(v) or v <= 0:
             raise SynthesisError(f"{name} must be a positive number, got {v!r}")
     if plant.nx == 0:
@@ -331,6 +342,9 @@ def hinfsyn_riccati(
 
     def feasible(g: float):
         nonlocal n_eval
+        if time_limit is not None and time.perf_counter() - t0 > time_limit:
+            raise SolverError(f"hinfsyn_riccati: time_limit = {time_limit:g} s exceeded after {n_eval} "
+                              "Riccati evaluations; raise time_limit")
         n_eval += 1
         return _riccati(N, g)
 
