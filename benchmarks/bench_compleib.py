@@ -1,9 +1,27 @@
 """COMPleib benchmark of ``synthesis.hinfsyn_lmi``: one row per plant, summary, CSV and JSON tables.
 
-Run ``/work/venv/bin/python benchmarks/bench_compleib.py [--only AC4,HE1] [--time-limit 30]``.
+Run ``/work/venv/bin/python benchmarks/bench_compleib.py [--only AC4,HE1 | --singular] [--time-limit 30]
+[--route lmi|regularised] [--no-hard-limit]``, and ``--lmi-reference AC13,JE1`` to (re)compute LMI
+reference optima (below).
 Plants: ``data/compleib/plants.json`` (D22 = 0, inputs w then u, outputs z then y); SB10AD's outcome
 from ``data/compleib/sb10ad_reference.json``. Results go to ``benchmarks/results/compleib.{csv,json}``
-(written atomically). The machine load (``os.getloadavg``) is printed with the timings.
+(``compleib_subset.*`` with ``--only``/``--singular``; ``compleib_regularised.*`` with
+``--route regularised [--singular]``, ``compleib_regularised_subset.*`` with ``--only`` too), written atomically. The machine load (``os.getloadavg``) is printed with the
+timings.
+
+Routes: ``lmi`` runs ``synthesis.hinf_lmi.hinfsyn_lmi`` (the column ``route`` is the route it reports in
+``diagnostics['route']``: ``lmi``, ``riccati``, ...); ``regularised`` runs
+``synthesis.hinf_regular.hinfsyn_regularised`` alone (regularised Glover-Doyle synthesis of singular
+plants, column ``eps``).
+
+Hard budget: each plant runs in a child process that is killed at ``--time-limit`` seconds (status
+``timeout``), so the budget is the real per-plant limit even when a solver call overruns its own
+time limit (Clarabel checks it only between interior-point iterations, ~1.2 s each on COMPleib AC13).
+
+Reference optima: ``gamma_lmi_ref`` is the LMI optimum from ``data/compleib/lmi_reference.json`` (a long
+gamma minimisation alone, :func:`lmi_reference`) when the plant is there, else the ``gamma_lmi`` of the
+last full LMI run (``benchmarks/results/compleib.csv``); ``ratio_ref = gamma / gamma_lmi_ref``. The
+summary's ``within_2pct_of_lmi`` uses ``ratio`` on ``lmi``-route rows and ``ratio_ref`` on the others.
 """
 
 from __future__ import annotations
@@ -12,6 +30,7 @@ import argparse
 import csv
 import io
 import json
+import multiprocessing
 import os
 import pathlib
 import sys
@@ -31,7 +50,9 @@ from synthesis.serialize import write_atomic  # noqa: E402
 DATA = REPO / "data" / "compleib"
 RESULTS = REPO / "benchmarks" / "results"
 FIELDS = ["plant", "nx", "nw", "nu", "nz", "ny", "gamma_lmi", "gamma", "ratio", "bound", "gamma_lmi_min", "stable", "order",
-          "time_s", "status", "retries", "sb10ad_outcome", "sb10ad_gamma", "vs_sb10ad", "message"]
+          "time_s", "status", "retries", "route", "eps", "gamma_lmi_ref", "ratio_ref", "ref_source",
+          "sb10ad_outcome", "sb10ad_gamma", "vs_sb10ad", "message"]
+ROUTES = ("lmi", "regularised")
 
 
 def load_plant(name: str, data: dict) -> GeneralizedPlant:
@@ -46,7 +67,30 @@ def _atomic_write(path: pathlib.Path, text: str) -> None:
     write_atomic(path, text)
 
 
-def run_one(name: str, data: dict, ref: dict, time_limit: float) -> dict:
+def is_singular(name: str, data: dict) -> bool:
+    """D12 without full column rank or D21 without full row rank (the Riccati formulas refuse it)."""
+    from synthesis.hinf_regular import singular_defects
+
+    return any(singular_defects(load_plant(name, data)))
+
+
+def gamma_references(data: dict) -> dict[str, tuple[float, str]]:
+    """LMI reference optimum and its source per plant (module docstring)."""
+    out: dict[str, tuple[float, str]] = {}
+    last = RESULTS / "compleib.csv"
+    if last.exists():
+        for row in csv.DictReader(io.StringIO(last.read_text())):
+            if row.get("gamma_lmi") and row.get("status") == "verified" and row.get("route", "lmi") in ("", "lmi"):
+                out[row["plant"]] = (float(row["gamma_lmi"]), "compleib.csv gamma_lmi")
+    path = DATA / "lmi_reference.json"
+    if path.exists():
+        for name, r in json.loads(path.read_text()).items():
+            if r.get("gamma") is not None:
+                out[name] = (float(r["gamma"]), f"lmi_reference.json ({r.get('status')})")
+    return out
+
+
+def run_one(name: str, data: dict, ref: dict, time_limit: float, route: str = "lmi") -> dict:
     P = load_plant(name, data)
     r = ref.get(name, {})
     row = {"plant": name, "nx": P.nx, "nw": P.nw, "nu": P.nu, "nz": P.nz, "ny": P.ny,
@@ -55,7 +99,12 @@ def run_one(name: str, data: dict, ref: dict, time_limit: float) -> dict:
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
-            res = hinfsyn_lmi(P, time_limit=time_limit, certify=False)
+            if route == "regularised":
+                from synthesis.hinf_regular import hinfsyn_regularised
+
+                res = hinfsyn_regularised(P, time_limit=time_limit)
+            else:
+                res = hinfsyn_lmi(P, time_limit=time_limit, certify=False)
     except InfeasibleError as exc:
         row.update(status="infeasible", stable=False, message=str(exc)[:300])
     except SynthesisError as exc:
@@ -64,13 +113,54 @@ def run_one(name: str, data: dict, ref: dict, time_limit: float) -> dict:
         row.update(
             gamma_lmi=res.gamma_lmi, gamma=res.gamma, ratio=res.gamma / res.gamma_lmi if res.gamma_lmi > 0 else None,
             stable=bool(np.all(res.closed_loop.poles().real < 0)), order=res.order, status="verified",
-            retries=res.diagnostics["retries"], bound=res.diagnostics["plan"]["bound"],
-            gamma_lmi_min=min((g["gamma"] for g in res.diagnostics["gamma_minimisations"]), default=None),
-            message="",
+            retries=res.diagnostics.get("retries"), bound=(res.diagnostics.get("plan") or {}).get("bound"),
+            gamma_lmi_min=min((g["gamma"] for g in res.diagnostics.get("gamma_minimisations", [])), default=None),
+            route=res.diagnostics.get("route", "lmi"), eps=res.diagnostics.get("eps"), message="",
         )  # fmt: skip
         if row["sb10ad_gamma"]:
             row["vs_sb10ad"] = res.gamma / row["sb10ad_gamma"] - 1.0
     row["time_s"] = time.perf_counter() - t0
+    return row
+
+
+def _child(conn, name: str, data: dict, ref: dict, time_limit: float, route: str) -> None:
+    try:
+        conn.send(run_one(name, data, ref, time_limit, route))
+    finally:
+        conn.close()
+
+
+def run_budgeted(name: str, data: dict, ref: dict, time_limit: float, route: str) -> dict:
+    """:func:`run_one` in a child process killed at ``time_limit`` seconds (status ``timeout``)."""
+    methods = multiprocessing.get_all_start_methods()
+    ctx = multiprocessing.get_context("fork" if "fork" in methods else "spawn")
+    recv, send = ctx.Pipe(duplex=False)
+    t0 = time.perf_counter()
+    proc = ctx.Process(target=_child, args=(send, name, data, ref, time_limit, route), daemon=True)
+    proc.start()
+    send.close()
+    row = None
+    try:
+        if recv.poll(time_limit):
+            row = recv.recv()
+    except EOFError:  # the child died without an answer
+        row = None
+    finally:
+        recv.close()
+    elapsed = time.perf_counter() - t0
+    if proc.is_alive():
+        proc.kill()
+    proc.join()
+    if row is None:
+        P = load_plant(name, data)
+        r = ref.get(name, {})
+        killed = elapsed >= time_limit
+        row = {"plant": name, "nx": P.nx, "nw": P.nw, "nu": P.nu, "nz": P.nz, "ny": P.ny,
+               "sb10ad_outcome": r.get("sb10ad_outcome", ""), "sb10ad_gamma": r.get("sb10ad_gamma"),
+               "status": "timeout" if killed else "failed", "stable": False,
+               "message": (f"killed at the hard budget of {time_limit:g} s" if killed
+                           else f"worker exited with code {proc.exitcode} without a result")}
+    row["time_s"] = elapsed
     return row
 
 
@@ -130,14 +220,28 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--only", default="", help="comma-separated plant names (default: all 94)")
     ap.add_argument("--time-limit", type=float, default=30.0, help="per-plant budget [s]")
     ap.add_argument("--out", default=str(RESULTS), help="folder of compleib.csv / compleib.json")
+    ap.add_argument("--route", default="lmi", choices=ROUTES, help="synthesis function (module docstring)")
+    ap.add_argument("--singular", action="store_true", help="only plants with rank-deficient D12 or D21")
+    ap.add_argument("--no-hard-limit", action="store_true",
+                    help="run in this process (the budget is then only the synthesis' own time_limit)")
+    ap.add_argument("--lmi-reference", default="",
+                    help="comma-separated plants: compute their LMI optimum into data/compleib/lmi_reference.json")
     args = ap.parse_args(argv)
     data = json.loads((DATA / "plants.json").read_text())
     ref = json.loads((DATA / "sb10ad_reference.json").read_text())
     names = sorted(data) if not args.only else [s.strip() for s in args.only.split(",") if s.strip()]
+    if args.lmi_reference:
+        names = [s.strip() for s in args.lmi_reference.split(",") if s.strip()]
     unknown = [n for n in names if n not in data]
     if unknown:
         print(f"unknown plant(s) {unknown}; valid: {sorted(data)}", file=sys.stderr)
         return 2
+    if args.lmi_reference:
+        update_lmi_reference(names, data, DATA / "lmi_reference.json")
+        return 0
+    if args.singular:
+        names = [n for n in names if is_singular(n, data)]
+    refs = gamma_references(data)
     rows = []
     load0 = os.getloadavg()
     t_all = time.perf_counter()
@@ -145,17 +249,25 @@ def main(argv: list[str] | None = None) -> int:
         done = int(30 * i / len(names))
         print(f"\r[{'#' * done}{'.' * (30 - done)}] {i}/{len(names)} {name:<8s}", end="", file=sys.stderr,
               flush=True)
-        rows.append(run_one(name, data, ref, args.time_limit))
+        if args.no_hard_limit:
+            row = run_one(name, data, ref, args.time_limit, args.route)
+        else:
+            row = run_budgeted(name, data, ref, args.time_limit, args.route)
+        if name in refs and row.get("gamma") is not None:
+            row["gamma_lmi_ref"], row["ref_source"] = refs[name]
+            row["ratio_ref"] = row["gamma"] / refs[name][0] if refs[name][0] > 0 else None
+        rows.append(row)
     total = time.perf_counter() - t_all
     print(f"\r[{'#' * 30}] {len(names)}/{len(names)}          ", file=sys.stderr)
     head = ("plant", "nx", "nw", "nu", "nz", "ny", "gamma_lmi", "gamma", "ratio", "stable", "order", "time_s",
-            "status", "retries", "sb10ad_outcome", "vs_sb10ad")
-    widths = (8, 3, 3, 3, 3, 3, 11, 11, 9, 6, 5, 7, 10, 7, 30, 10)
+            "status", "retries", "route", "eps", "gamma_lmi_ref", "ratio_ref", "sb10ad_outcome", "vs_sb10ad")
+    widths = (8, 3, 3, 3, 3, 3, 11, 11, 9, 6, 5, 7, 10, 7, 19, 6, 11, 9, 30, 10)
     print(" ".join(h.rjust(w) for h, w in zip(head, widths, strict=False)))
     for row in rows:
         print(" ".join(_fmt(row.get(h)).rjust(w)[: max(w, len(_fmt(row.get(h))))] for h, w in zip(head, widths, strict=False)))
     verified = [r for r in rows if r["status"] == "verified"]
-    within = [r for r in verified if r.get("ratio") is not None and r["ratio"] <= 1.02]
+    within = [r for r in verified if (r.get("ratio") if r.get("route", "lmi") == "lmi" else r.get("ratio_ref"))
+              is not None and (r["ratio"] if r.get("route", "lmi") == "lmi" else r["ratio_ref"]) <= 1.02]
     sb = [r for r in verified if r.get("vs_sb10ad") is not None]
     sb_ok = [r for r in sb if abs(r["vs_sb10ad"]) <= 0.005]
     slowest = max(rows, key=lambda r: r["time_s"])
@@ -164,6 +276,8 @@ def main(argv: list[str] | None = None) -> int:
         "plants": len(rows), "verified": len(verified), "within_2pct_of_lmi": len(within),
         "infeasible": sum(r["status"] == "infeasible" for r in rows),
         "failed": sum(r["status"] == "failed" for r in rows),
+        "timeout": sum(r["status"] == "timeout" for r in rows), "route": args.route,
+        "hard_limit": not args.no_hard_limit, "time_limit_s": args.time_limit,
         "sb10ad_solved": len([r for r in rows if r.get("sb10ad_gamma")]), "sb10ad_within_0.5pct": len(sb_ok),
         "total_time_s": total, "slowest": slowest["plant"], "slowest_time_s": slowest["time_s"],
         "loadavg_start": load0, "loadavg_end": load1, "cpus": os.cpu_count(),
@@ -178,7 +292,8 @@ def main(argv: list[str] | None = None) -> int:
     w.writeheader()
     for r in rows:
         w.writerow({k: ("" if r.get(k) is None else r.get(k)) for k in FIELDS})
-    suffix = "" if not args.only else "_subset"
+    suffix = ("_regularised" if args.route == "regularised" else "") + \
+        ("_subset" if args.only or (args.singular and args.route == "lmi") else "")
     _atomic_write(out / f"compleib{suffix}.csv", buf.getvalue())
     _atomic_write(out / f"compleib{suffix}.json", json.dumps({"summary": summary, "rows": rows}, indent=1,
                                                            default=float))

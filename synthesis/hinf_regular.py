@@ -37,10 +37,17 @@ Procedure of :func:`hinfsyn_regularised`:
 2. For each ``eps`` of a decreasing schedule (default ``1e-2 .. 1e-6``), the regularised plant is solved by
    :func:`synthesis.hinf_riccati.hinfsyn_riccati` (gamma bisection, central controller verified on
    ``P_eps``), the controller is mapped back and verified on P.
-3. The best verified norm is kept. The regularised optimum decreases towards the singular infimum as
-   ``eps -> 0`` [2], but the cheap-sensing Riccati solution Y (and the controller gains, ~ 1/eps) become
-   ill-conditioned: the schedule stops after the first step that fails or improves the verified norm by
-   less than ``rel_improvement`` once a controller has been verified.
+3. The controller realisation is balanced (diagonal similarity, powers of 2, rows of ``[Ak Bk]`` against
+   columns of ``[Ak; Ck]``: the central controller has ``||Bk|| ~ 1/eps`` and O(1) ``Ck`` otherwise).
+4. Fragility test: the closed loop with every controller entry perturbed by a relative ``perturbation``
+   (default 1e-12, seeded) must stay stable with a norm within ``fragility_tol`` (relative, 1e-3) of the
+   nominal one. As ``eps -> 0`` the cheap-sensing Riccati solution Y and the gains (~ 1/eps) become
+   ill-conditioned; a closed loop whose eigenvalues or norm move under such a perturbation is one whose
+   computed stability and norm cannot be trusted either (measured on COMPleib ROC4 at eps = 1e-6:
+   ``hinfnorm`` 8.43, SLICOT AB13DD 14.3, and a 1e-10 perturbation destabilises it). Such steps fail.
+5. The best verified norm is kept. The regularised optimum decreases towards the singular infimum as
+   ``eps -> 0`` [2]; the schedule stops after a verified step that improves the best verified norm by
+   less than ``rel_improvement`` (failed steps do not stop it).
 """
 
 from __future__ import annotations
@@ -186,6 +193,8 @@ def hinfsyn_regularised(
     time_limit: float = 30.0,
     rel_improvement: float = 1e-3,
     tol: float = 1e-4,
+    perturbation: float = 1e-12,
+    fragility_tol: float = 1e-3,
 ) -> HinfResult:
     """Verified H-infinity controller of a singular plant by regularised Riccati synthesis.
 
@@ -207,9 +216,12 @@ def hinfsyn_regularised(
         controller verified so far is returned when it runs out.
     rel_improvement : float
         The schedule stops after a verified step that lowers the best verified norm by less than this
-        relative amount, or after a failed step that follows a verified one.
+        relative amount.
     tol : float
         Relative tolerance of the gamma bisection of each step.
+    perturbation, fragility_tol : float
+        Fragility test of each step (module docstring, step 4): relative size of the random perturbation
+        of the controller entries, and the largest accepted relative change of the closed-loop norm.
 
     Returns
     -------
@@ -221,7 +233,8 @@ def hinfsyn_regularised(
         the regularised plant, in P's state coordinates). ``diagnostics``: ``route`` =
         ``"riccati-regularised"`` (``"riccati"`` when P needed no regularisation), ``eps``, ``eps_u``,
         ``eps_y``, ``eps_x`` (0 when that part was not added), ``steps`` (one record per eps tried:
-        eps, status, gamma_riccati, gamma_regularised, gamma_verified, time), ``time``.
+        eps, status, gamma_riccati, gamma_regularised, gamma_verified, fragility (relative norm change
+        under the perturbation), time), ``time``.
 
     Raises
     ------
@@ -244,6 +257,9 @@ def hinfsyn_regularised(
     t0 = time.perf_counter()
     plant = as_generalized_plant(P, nmeas, ncon)
     sched = _check_options(gamma_tol, eps_schedule, time_limit, rel_improvement, tol)
+    for name, v in (("perturbation", perturbation), ("fragility_tol", fragility_tol)):
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not np.isfinite(v) or v <= 0:
+            raise SynthesisError(f"{name} must be a positive number, got {v!r}")
     if plant.nx == 0:
         raise SynthesisError("P has no states; static problems are not supported by hinfsyn_regularised")
     defects = ga.pbh_defects(plant)
@@ -270,16 +286,16 @@ def hinfsyn_regularised(
             ex = eps  # imaginary-axis invariant zeros left: state penalty and process noise too
             Pe = regularise(Ps, eu, ey, ex)
         record: dict[str, Any] = {"eps": eps, "eps_u": eu, "eps_y": ey, "eps_x": ex}
-        outcome = _step(plant, Pe, sc, gamma_tol, tol, remaining)
+        outcome = _step(plant, Pe, sc, gamma_tol, tol, remaining, perturbation, fragility_tol)
         record["time"] = time.perf_counter() - ts
         if isinstance(outcome, str):
+            # a failed step (fragile, not verified) does not end the schedule: the steps are cheap
+            # and fragility is not monotone in eps on every plant
             record["status"] = outcome
             steps.append(record)
-            if best is not None:
-                break
             continue
-        norm, res_e, K, cl = outcome
-        record.update(status="verified", gamma_riccati=res_e.gamma_lmi, gamma_regularised=res_e.gamma,
+        norm, res_e, K, cl, fragility = outcome
+        record.update(status="verified", fragility=fragility, gamma_riccati=res_e.gamma_lmi, gamma_regularised=res_e.gamma,
                       gamma_verified=norm, backoff=res_e.diagnostics.get("backoff"),
                       rho_XY_over_gamma2=res_e.diagnostics.get("rho_XY_over_gamma2"),
                       riccati_evaluations=res_e.diagnostics.get("riccati_evaluations"))
@@ -314,8 +330,37 @@ def hinfsyn_regularised(
     )  # fmt: skip
 
 
+def _balanced(Ak: np.ndarray, Bk: np.ndarray, Ck: np.ndarray) -> tuple[np.ndarray, ...]:
+    """Controller realisation balanced by :func:`synthesis._ga_lmi._balance_states` (powers of 2)."""
+    k = Ak.shape[0]
+    Kp = GeneralizedPlant.from_blocks(Ak, Bk, np.zeros((k, 0)), Ck, np.zeros((0, k)))
+    d = ga._balance_states(Kp, iterations=60)
+    return Ak * d[None, :] / d[:, None], Bk / d[:, None], Ck * d[None, :]
+
+
+def _fragility(plant: GeneralizedPlant, K: control.StateSpace, norm: float, perturbation: float) -> float:
+    """Relative change of the closed-loop norm when K's entries are perturbed (inf: unstable).
+
+    For a nominal norm of 0 the perturbed norm itself (absolute) is returned.
+    """
+    rng = np.random.default_rng(20261213)
+    mats = [np.asarray(M, dtype=float) for M in (K.A, K.B, K.C, K.D)]
+    Kp = control.ss(*(M * (1 + perturbation * rng.standard_normal(M.shape)) for M in mats),
+                    inputs=list(K.input_labels), outputs=list(K.output_labels))
+    try:
+        clp = lft(plant, Kp)
+        poles = clp.poles()
+        if poles.size and not np.all(poles.real < 0):
+            return float("inf")
+        value = float(hinfnorm(clp).value)
+        return abs(value - norm) / norm if norm > 0 else value
+    except SynthesisError:
+        return float("inf")
+
+
 def _step(plant: GeneralizedPlant, Pe: GeneralizedPlant, sc: ga.Scaling, gamma_tol: float, tol: float,
-          time_limit: float) -> tuple[float, HinfResult, control.StateSpace, control.StateSpace] | str:
+          time_limit: float, perturbation: float, fragility_tol: float
+          ) -> tuple[float, HinfResult, control.StateSpace, control.StateSpace, float] | str:
     """One eps: Riccati synthesis on ``Pe`` (scaled, regularised), map back, verify on ``plant``."""
     try:
         res = hinfsyn_riccati(Pe, tol=tol, gamma_tol=gamma_tol, time_limit=time_limit)
@@ -323,6 +368,7 @@ def _step(plant: GeneralizedPlant, Pe: GeneralizedPlant, sc: ga.Scaling, gamma_t
         return f"riccati: {str(exc)[:300]}"
     try:
         Ak, Bk, Ck, Dk = _unscaled(res.K, sc)
+        Ak, Bk, Ck = _balanced(Ak, Bk, Ck)
         K = controller_undoing_loop_shift(plant, Ak, Bk, Ck, Dk, "regularised controller")
         cl = lft(plant, K)
     except SynthesisError as exc:
@@ -336,4 +382,9 @@ def _step(plant: GeneralizedPlant, Pe: GeneralizedPlant, sc: ga.Scaling, gamma_t
         return f"hinfnorm on P: {exc}"
     if not np.isfinite(norm) or norm > res.gamma_lmi * (1 + gamma_tol):
         return f"norm on P {norm:.6g} > gamma_eps (1 + {gamma_tol:g}) = {res.gamma_lmi * (1 + gamma_tol):.6g}"
-    return norm, res, K, cl
+    frag = _fragility(plant, K, norm, perturbation)
+    if not frag <= fragility_tol:
+        what = "destabilises the closed loop" if np.isinf(frag) else f"changes the norm by {frag:.2g}"
+        return (f"fragile: a relative perturbation {perturbation:g} of the controller entries {what} "
+                f"(fragility_tol {fragility_tol:g}; norm {norm:.6g})")
+    return norm, res, K, cl, frag
