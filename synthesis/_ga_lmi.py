@@ -3,9 +3,9 @@
 Equation numbers refer to [1] P. Gahinet and P. Apkarian, "A linear matrix inequality approach to
 H-infinity control", Int. J. Robust Nonlinear Control 4(4), 421-448, 1994: the solvability LMIs are
 Theorem 4.3 (eqs. 4.6-4.8 there: the two projected bounded-real inequalities in R and S and the
-coupling ``[R I; I S] >= 0``), the order of the controller is ``rank(I - RS)`` (Theorem 4.3 (ii)), and
-the controller solves the closed-loop bounded-real inequality (the "third LMI", eq. 4.1 with the
-closed-loop Lyapunov matrix built from R and S, Lemma 4.2).
+coupling ``[R I; I S] >= 0``), the order of the controller is ``rank(I - RS)`` (Theorem 4.3 (ii)).
+The controller itself (the "third LMI", eq. 4.1 with the closed-loop Lyapunov matrix of Lemma 4.2)
+is reconstructed in :mod:`synthesis._ga_controller` (explicit formula, SDP fallback).
 
 All functions here work on a plant with ``D22 = 0`` already scaled by :func:`scale_plant`.
 
@@ -403,27 +403,43 @@ def bisect_gamma(P: GeneralizedPlant, pr: Projections, bound: float, solver: str
 
 def condition_rs(P: GeneralizedPlant, pr: Projections, gamma: float, bound: float, solver: str,
                  log: SolveLog, time_limit: float | None, verbose: bool,
-                 growth: float = 2.0) -> RSSolution | str:
-    """The conditioning re-solve at a fixed (backed-off) gamma, in two SDPs.
+                 growth: float = 2.0, nu_hint: float | None = None) -> RSSolution | str:
+    """The conditioning re-solve at a fixed (backed-off) gamma, in two SDPs (one with ``nu_hint``).
 
     1. Minimise nu with ``R, S <= nu I`` subject to eqs. (4.6)-(4.8): the smallest LMI solution
        (the gamma optimum sits where R or S grow without bound in singular problems).
     2. With ``R, S <= growth * nu I``, maximise the common margin t: eqs. (4.6), (4.7) with
        ``<= -t I`` and ``[R I; I S] >= t I``. The solution is then interior (the third LMI is
        strictly feasible) and of moderate size (a well-conditioned reconstruction).
+
+    ``nu_hint`` (``max(lambda_max(R0), lambda_max(S0))`` of a solution feasible at a gamma below this
+    one, i.e. the gamma minimisation's, when well inside the bound) is an upper bound on the nu of
+    step 1, because that solution stays feasible at the larger gamma (the LMIs are monotone in
+    gamma): step 1 is then skipped and step 2 runs with ``nu = nu_hint``. When that margin SDP fails
+    (or gives no margin), the two-step path runs.
     """
     n = P.nx
     t0 = time.perf_counter()
+
+    def left() -> float | None:
+        return None if time_limit is None else time_limit - (time.perf_counter() - t0)
+
+    if nu_hint is not None and np.isfinite(nu_hint) and 0 < nu_hint <= bound:
+        sol = _margin_at_cap(P, pr, gamma, growth * nu_hint, solver, log, left(), verbose)
+        if not isinstance(sol, str):
+            return sol
+        if time_limit is not None and time.perf_counter() - t0 > time_limit:
+            return sol
     R = cp.Variable((n, n), symmetric=True)
     S = cp.Variable((n, n), symmetric=True)
     nu = cp.Variable()
     cons = ga_constraints(P, pr, R, S, gamma)
     cons += [R << nu * np.eye(n), S << nu * np.eye(n), nu <= bound]
-    status = solve(cp.Problem(cp.Minimize(nu), cons), "size", solver, log, time_limit, verbose)
+    status = solve(cp.Problem(cp.Minimize(nu), cons), "size", solver, log, left(), verbose)
     if status not in _SOLUTION_OK or nu.value is None:
         # the size SDP fails on some singular problems where the margin SDP with ``R, S <= bound I``
         # succeeds: its interior solution is used (strictly feasible by the test of strict_margin)
-        remaining = None if time_limit is None else time_limit - (time.perf_counter() - t0)
+        remaining = left()
         if remaining is not None and remaining <= 0:
             return status
         sol = strict_margin(P, pr, gamma, bound, solver, log, remaining, verbose, stage="condition")
@@ -434,168 +450,26 @@ def condition_rs(P: GeneralizedPlant, pr: Projections, gamma: float, bound: floa
         # an inaccurate size answer can make growth * nu too tight: widen before giving up
         if time_limit is not None and time.perf_counter() - t0 > time_limit:
             break
-        R = cp.Variable((n, n), symmetric=True)
-        S = cp.Variable((n, n), symmetric=True)
-        t = cp.Variable()
-        cap = factor * nu_min
-        cons = ga_constraints(P, pr, R, S, gamma, margin=t)
-        cons += [R << cap * np.eye(n), S << cap * np.eye(n), t <= cap]
-        remaining = None if time_limit is None else time_limit - (time.perf_counter() - t0)
-        status = solve(cp.Problem(cp.Maximize(t), cons), "condition", solver, log, remaining, verbose)
-        if status not in _SOLUTION_OK or t.value is None:
-            last = status
-            continue
-        if float(t.value) <= 0:
-            last = f"{status} (no margin: t = {float(t.value):.3g})"
-            continue
-        return RSSolution(R=np.asarray(R.value), S=np.asarray(S.value), gamma=gamma, status=status,
-                          t=float(t.value))
+        sol = _margin_at_cap(P, pr, gamma, factor * nu_min, solver, log, left(), verbose)
+        if not isinstance(sol, str):
+            return sol
+        last = sol
     return last
 
 
-# --------------------------------------------------------------------------- reconstruction
-def closed_loop_lyapunov(R: np.ndarray, S: np.ndarray, rank_tol: float = 1e-8) -> np.ndarray:
-    """``X = [S N; N' I]`` with ``N N' = S - R^-1``, so that ``(X^-1)_11 = R`` (Lemma 4.2 of [1]).
-
-    The controller order k is the numerical rank of ``S - R^-1`` (equivalently of ``I - RS``):
-    eigenvalues below ``rank_tol * max`` are dropped, giving a reduced-order controller.
-    """
-    R = 0.5 * (R + R.T)
-    S = 0.5 * (S + S.T)
-    Rinv = np.linalg.solve(R, np.eye(R.shape[0]))
-    E = S - 0.5 * (Rinv + Rinv.T)
-    lam, V = np.linalg.eigh(0.5 * (E + E.T))
-    keep = lam > rank_tol * max(lam.max(initial=0.0), 1e-300)
-    N = V[:, keep] * np.sqrt(lam[keep])
-    k = N.shape[1]
-    return np.block([[S, N], [N.T, np.eye(k)]])
-
-
-def controller_lmi(P: GeneralizedPlant, X: np.ndarray, gamma: float, solver: str, log: SolveLog,
-                   time_limit: float | None, verbose: bool) -> tuple[np.ndarray | None, str, float]:
-    """Solve the closed-loop bounded-real LMI for ``Theta = [Ak Bk; Ck Dk]`` at fixed X and gamma.
-
-    Stage 1 minimises the largest eigenvalue s of the LMI (with a generous bound on ||Theta||);
-    stage 2 minimises ||Theta||_F keeping half that margin (small gains, well-conditioned K).
-    (The same two stages are used by :func:`controller_lmi_cv`, stage 2 optional there.)
-
-    Returns
-    -------
-    Theta : ((k + nu), (k + ny)) ndarray or None
-    status : str
-    margin : float
-        The achieved largest eigenvalue (negative when strictly feasible).
-    """
-    n, nu, ny, nw, nz = P.nx, P.nu, P.ny, P.nw, P.nz
-    k = X.shape[0] - n
-    A0 = sla.block_diag(P.A, np.zeros((k, k)))
-    B0 = np.vstack([P.B1, np.zeros((k, nw))])
-    C0 = np.hstack([P.C1, np.zeros((nz, k))])
-    Bc = np.block([[np.zeros((n, k)), P.B2], [np.eye(k), np.zeros((k, nu))]])
-    Cc = np.block([[np.zeros((k, n)), np.eye(k)], [P.C2, np.zeros((ny, k))]])
-    D12c = np.hstack([np.zeros((nz, k)), P.D12])
-    D21c = np.vstack([np.zeros((k, nw)), P.D21])
-    # congruence diag(I / sqrt(c), I, I) with c = ||X||: the state block becomes O(1)
-    c = np.linalg.norm(X, 2)
-    sc = np.sqrt(c)
-    Theta = cp.Variable((k + nu, k + ny))
-    Acl = A0 + Bc @ Theta @ Cc
-    Bcl = B0 + Bc @ Theta @ D21c
-    Ccl = C0 + D12c @ Theta @ Cc
-    Dcl = P.D11 + D12c @ Theta @ D21c
-    # congruence diag(I/sc, I, I): [A'X+XA, XB, C'] -> [(A'X+XA)/c, XB/sc, C'/sc]
-    L = cp.bmat([
-        [(Acl.T @ X + X @ Acl) / c, X @ Bcl / sc, Ccl.T / sc],
-        [Bcl.T @ X / sc, -gamma * np.eye(nw), Dcl.T],
-        [Ccl / sc, Dcl, -gamma * np.eye(nz)],
-    ])  # fmt: skip
-    size = L.shape[0]
-    s = cp.Variable()
-    theta_max = 1e6
-    prob = cp.Problem(cp.Minimize(s), [_sym(L) << s * np.eye(size), cp.norm(Theta, "fro") <= theta_max,
-                                       s >= -gamma])
-    status = solve(prob, "controller", solver, log, time_limit, verbose)
-    if status not in _SOLUTION_OK or s.value is None:
-        return None, status, np.inf
-    s1 = float(s.value)
-    theta1 = np.asarray(Theta.value)
-    if s1 >= 0:
-        return theta1, status, s1
-    tau = cp.Variable()
-    prob2 = cp.Problem(cp.Minimize(tau), [_sym(L) << 0.5 * s1 * np.eye(size),
-                                          cp.norm(Theta, "fro") <= tau])
-    status2 = solve(prob2, "controller_min", solver, log, time_limit, verbose)
-    if status2 in _SOLUTION_OK and Theta.value is not None:
-        return np.asarray(Theta.value), status2, 0.5 * s1
-    return theta1, status, s1
-
-
-def controller_lmi_cv(P: GeneralizedPlant, R: np.ndarray, S: np.ndarray, gamma: float, solver: str,
-                      log: SolveLog, time_limit: float | None, verbose: bool,
-                      minimise_gain: bool = True) -> tuple[np.ndarray | None, str, float]:
-    """Full-order controller from fixed (R, S) by the linearising change of variables.
-
-    With ``X = S``, ``Y = R`` (so ``(Xcl)_11 = S``, ``(Xcl^-1)_11 = R``) the closed-loop bounded-real
-    inequality is affine in ``(Ah, Bh, Ch, Dh)`` ([3] C. Scherer, P. Gahinet, M. Chilali,
-    "Multiobjective output-feedback control via LMI optimization", IEEE TAC 42(7), 1997, Sec. IV,
-    eq. (31) and the H-infinity LMI of Sec. IV-B). This avoids forming the ill-conditioned closed-loop
-    Lyapunov matrix; the controller follows by back-substitution with ``U = I - S R``, ``V = I``.
-
-    Returns
-    -------
-    Theta : ((n + nu), (n + ny)) ndarray or None
-        ``[Ak Bk; Ck Dk]`` of the scaled plant.
-    status : str
-    margin : float
-        Largest eigenvalue of the (row-normalised) LMI; negative when strictly feasible.
-    """
-    n, nu, ny, nw, nz = P.nx, P.nu, P.ny, P.nw, P.nz
-    A, B1, B2, C1, C2, D11, D12, D21 = P.A, P.B1, P.B2, P.C1, P.C2, P.D11, P.D12, P.D21
-    X, Y = 0.5 * (S + S.T), 0.5 * (R + R.T)
-    U = np.eye(n) - X @ Y
-    if np.linalg.cond(U) > 1e12:
-        return None, "I - SR singular (needs reduced order)", np.inf
-    Ah = cp.Variable((n, n))
-    Bh = cp.Variable((n, ny))
-    Ch = cp.Variable((nu, n))
-    Dh = cp.Variable((nu, ny))
-    # diagonal congruence: rows of the Y block by 1/sqrt(||Y||), of the X block by 1/sqrt(||X||)
-    a, b = 1.0 / np.sqrt(np.linalg.norm(Y, 2)), 1.0 / np.sqrt(np.linalg.norm(X, 2))
-    L11 = a * a * (A @ Y + Y @ A.T + B2 @ Ch + (B2 @ Ch).T)
-    L21 = a * b * (Ah + (A + B2 @ Dh @ C2).T)
-    L22 = b * b * (A.T @ X + X @ A + Bh @ C2 + (Bh @ C2).T)
-    L31 = a * (B1 + B2 @ Dh @ D21).T
-    L32 = b * (X @ B1 + Bh @ D21).T
-    L41 = a * (C1 @ Y + D12 @ Ch)
-    L42 = b * (C1 + D12 @ Dh @ C2)
-    L43 = D11 + D12 @ Dh @ D21
-    L = cp.bmat([
-        [L11, L21.T, L31.T, L41.T],
-        [L21, L22, L32.T, L42.T],
-        [L31, L32, -gamma * np.eye(nw), L43.T],
-        [L41, L42, L43, -gamma * np.eye(nz)],
-    ])  # fmt: skip
-    size = L.shape[0]
-    s = cp.Variable()
-    vars_norm = cp.norm(cp.hstack([cp.vec(a * b * Ah, order="F"), cp.vec(b * Bh, order="F"), cp.vec(a * Ch, order="F"), cp.vec(Dh, order="F")]), 2)
-    prob = cp.Problem(cp.Minimize(s), [_sym(L) << s * np.eye(size), vars_norm <= 1e6, s >= -gamma])
-    status = solve(prob, "controller", solver, log, time_limit, verbose)
-    if status not in _SOLUTION_OK or s.value is None:
-        return None, status, np.inf
-    s1 = float(s.value)
-    vals = [np.asarray(v.value) for v in (Ah, Bh, Ch, Dh)]
-    if s1 < 0 and minimise_gain:
-        tau = cp.Variable()
-        prob2 = cp.Problem(cp.Minimize(tau), [_sym(L) << 0.5 * s1 * np.eye(size), vars_norm <= tau])
-        status2 = solve(prob2, "controller_min", solver, log, time_limit, verbose)
-        if status2 in _SOLUTION_OK and Ah.value is not None:
-            vals = [np.asarray(v.value) for v in (Ah, Bh, Ch, Dh)]
-            s1, status = 0.5 * s1, status2
-    Ahv, Bhv, Chv, Dhv = vals
-    # back-substitution (SGC97 eq. (32)) with V = I: Ch = Ck + Dk C2 Y, Bh = U Bk + X B2 Dk,
-    # Ah = U Ak + X B2 Ck + U Bk C2 Y + X (A + B2 Dk C2) Y
-    Dk = Dhv
-    Ck = Chv - Dk @ C2 @ Y
-    Bk = np.linalg.solve(U, Bhv - X @ B2 @ Dk)
-    Ak = np.linalg.solve(U, Ahv - X @ B2 @ Ck - U @ Bk @ C2 @ Y - X @ (A + B2 @ Dk @ C2) @ Y)
-    return np.block([[Ak, Bk], [Ck, Dk]]), status, s1
+def _margin_at_cap(P: GeneralizedPlant, pr: Projections, gamma: float, cap: float, solver: str,
+                   log: SolveLog, time_limit: float | None, verbose: bool) -> RSSolution | str:
+    """Maximise the common margin t of eqs. (4.6)-(4.8) with ``R, S <= cap I``, ``t <= cap``."""
+    n = P.nx
+    R = cp.Variable((n, n), symmetric=True)
+    S = cp.Variable((n, n), symmetric=True)
+    t = cp.Variable()
+    cons = ga_constraints(P, pr, R, S, gamma, margin=t)
+    cons += [R << cap * np.eye(n), S << cap * np.eye(n), t <= cap]
+    status = solve(cp.Problem(cp.Maximize(t), cons), "condition", solver, log, time_limit, verbose)
+    if status not in _SOLUTION_OK or t.value is None:
+        return status
+    if float(t.value) <= 0:
+        return f"{status} (no margin: t = {float(t.value):.3g})"
+    return RSSolution(R=np.asarray(R.value), S=np.asarray(S.value), gamma=gamma, status=status,
+                      t=float(t.value))

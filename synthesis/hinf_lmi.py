@@ -15,12 +15,17 @@ Procedure of :func:`hinfsyn_lmi` (the retry strategy is part of the contract):
 2. Balance the states (diagonal powers of 2, as SLICOT TB01ID) and normalise the columns of
    ``[B2; D12]`` and rows of ``[C2 D21]``: gamma is invariant, ``K = Du Ks Dy`` maps back.
 3. Minimise gamma (an SDP variable) subject to eqs. (4.6)-(4.8) with ``R, S <= bound I``.
-4. Back off: ``gamma_1 = gamma_lmi (1 + backoff)`` and maximise t in ``[R tI; tI S] >= 0``
-   with ``R, S <= bound I`` (the conditioning re-solve; it keeps ``I - RS`` away from singular).
-5. Closed-loop Lyapunov matrix ``X = [S N; N' I]`` with ``N N' = S - R^-1`` (Lemma 4.2); the
-   controller order is ``rank(I - RS)``, reduced when that rank is below n.
-6. Solve the closed-loop bounded-real LMI (the "third LMI") for ``[Ak Bk; Ck Dk]`` at
-   ``gamma_2 = gamma_lmi (1 + 2 backoff)``.
+4. Back off: ``gamma_1 = gamma_lmi (1 + backoff)`` and maximise the common margin t of eqs.
+   (4.6)-(4.8) with ``R, S <= c nu I`` (the conditioning re-solve; it keeps ``I - RS`` away from
+   singular). nu is the size of the gamma minimisation's R, S when they lie well inside the bound
+   (one SDP), else the smallest size found by a "size" SDP (two SDPs; ``_ga_lmi.condition_rs``).
+5. Full order: the change-of-variables LMI of Scherer-Gahinet-Chilali in ``(Ah, Bh, Ch, Dh)``;
+   when ``I - SR`` is singular or that fails: the closed-loop Lyapunov matrix
+   ``X = [S N; N' I]`` with ``N N' = S - R^-1`` (Lemma 4.2), order ``rank(I - RS)``.
+6. Solve that controller LMI (the "third LMI") at ``gamma_2 = gamma_lmi (1 + 2 backoff)``
+   *explicitly*, without an SDP: its central solution (Skelton-Iwasaki-Grigoriadis Thm. 2.3.12,
+   derivation in :mod:`synthesis._ga_controller`). Only when that is not strictly feasible or does
+   not verify are the controller SDPs solved (``diagnostics['reconstruction']`` says which).
 7. Verify on the original (unscaled) plant: closed-loop eigenvalues in the open left half plane and
    ``hinfnorm(closed_loop) <= gamma_lmi (1 + gamma_tol)``. Only a verified controller is returned.
 
@@ -57,12 +62,17 @@ from typing import Any
 import control
 import numpy as np
 
+from . import _ga_controller as gc
 from . import _ga_lmi as ga
 from .errors import InfeasibleError, SolverError, SynthesisError
 from .norms import hinfnorm
 from .plant import GeneralizedPlant, as_generalized_plant, augw, controller_undoing_loop_shift, lft
 
 __all__ = ["HinfResult", "hinfsyn_lmi", "mixsyn"]
+
+# the gamma minimisation's R, S bound the conditioning's size SDP only when well inside the bound
+# (a solution at the bound says nothing about the smallest one): max eigenvalue <= _HINT_MAX * bound
+_HINT_MAX = 1e-2
 
 
 @dataclass(frozen=True)
@@ -202,13 +212,16 @@ def _prepare(P0: GeneralizedPlant, plans: list[dict[str, Any]], index: int, prep
     gamma_best = base_raw.gamma if base_raw.status == "optimal" else np.inf
     # the refinement of an inaccurate optimum costs a full SDP in less favourable coordinates: only
     # on small plants (on large ones the inaccurate value is kept; the verification still decides)
+    rsb = None
     if plan["lmi_balance"] or (base_raw.status != "optimal" and Ps.nx <= 12):
         Tb = ga.lmi_balancing(base_raw.R, base_raw.S)
         Pb = ga.transform_states(Ps, Tb)
         prb = ga.projections(Pb)
         rsb = ga.minimise_gamma(Pb, prb, plan["bound"], plan["solver"], log, deadline - time.perf_counter(),
                                 verbose)
-        if not isinstance(rsb, str):
+        if isinstance(rsb, str):
+            rsb = None
+        else:
             ctx["gamma_mins"].append({"plan": index, "gamma": rsb.gamma, "status": rsb.status,
                                       "coordinates": "R-S balanced"})
             if rsb.status == "optimal":
@@ -218,13 +231,26 @@ def _prepare(P0: GeneralizedPlant, plans: list[dict[str, Any]], index: int, prep
                 sc = ga.Scaling(T=sc.T @ Tb, Du=sc.Du, Dy=sc.Dy)
     gamma = gamma_best if np.isfinite(gamma_best) else base_raw.gamma
     status = "optimal" if np.isfinite(gamma_best) else base_raw.status
+    # size of a solution in the plan's coordinates that is feasible at gamma_lmi: it bounds the
+    # conditioning's size SDP (skipped when that solution lies well inside the bound)
+    hint_rs = rsb if plan["lmi_balance"] and rsb is not None else base_raw
+    nu = max(np.linalg.eigvalsh(0.5 * (hint_rs.R + hint_rs.R.T))[-1],
+             np.linalg.eigvalsh(0.5 * (hint_rs.S + hint_rs.S.T))[-1])
+    nu_hint = float(nu) if np.isfinite(nu) and 0 < nu <= _HINT_MAX * plan["bound"] else None
     # an "optimal" answer is primal feasible to the solver's tolerance: the lowest is the optimum
-    return (Ps, sc, pr, ga.RSSolution(R=base_raw.R, S=base_raw.S, gamma=gamma, status=status), base_raw)
+    return (Ps, sc, pr, ga.RSSolution(R=base_raw.R, S=base_raw.S, gamma=gamma, status=status), base_raw,
+            nu_hint)
 
 
 def _reconstruct(plant: GeneralizedPlant, prep: Any, plan: dict[str, Any], bo: float, gamma_tol: float,
                  ctx: dict[str, Any]) -> Any:
-    """Steps 4-7 at one back-off: a verified ``(K, cl, gamma, cond, k, margin, poles, g1, g2)`` or why not."""
+    """Steps 4-7 at one back-off: a verified ``(K, cl, gamma, cond, k, margin, poles, g1, g2, how)`` or why not.
+
+    The controller is first built by the explicit formula of :mod:`synthesis._ga_controller` (no SDP):
+    full order in the change of variables, else (``I - SR`` singular, or no strict margin) from the
+    closed-loop Lyapunov matrix at order ``rank(I - RS)``. Only when that candidate is not strictly
+    feasible or does not verify are the controller SDPs solved (same order of routes).
+    """
     log, deadline, verbose = ctx["log"], ctx["deadline"], ctx["verbose"]
     Ps, sc, pr, rs = prep[:4]
     gamma_lmi = max(rs.gamma, 0.0)
@@ -232,38 +258,71 @@ def _reconstruct(plant: GeneralizedPlant, prep: Any, plan: dict[str, Any], bo: f
     g1 = gamma_lmi + bo * floor
     g2 = gamma_lmi + 2 * bo * floor
     cond = ga.condition_rs(Ps, pr, g1, plan["bound"], plan["solver"], log, deadline - time.perf_counter(),
-                           verbose)
+                           verbose, nu_hint=prep[5])
     if isinstance(cond, str):
         return f"condition {plan} backoff {bo:g}: {cond}"
+    why: list[str] = []
+    for route in ("explicit", "sdp"):
+        if route == "sdp" and deadline - time.perf_counter() <= 0:
+            why.append("time budget exhausted before the controller SDP")
+            break
+        theta, k, status, margin, how = _controller_data(Ps, cond, g2, plan, route, ctx)
+        if theta is None or margin >= 0:
+            why.append(f"{route}: {status}, margin {margin:.3g}")
+            continue
+        out = _verify(plant, theta, k, sc, gamma_lmi, gamma_tol)
+        if isinstance(out, str):
+            why.append(f"{how}: {out}")
+            continue
+        K, cl, gamma, poles = out
+        return K, cl, gamma, cond, k, margin, poles, g1, g2, how
+    return f"controller {plan} backoff {bo:g}: " + "; ".join(why)
+
+
+def _controller_data(Ps: GeneralizedPlant, cond: Any, g2: float, plan: dict[str, Any], route: str,
+                     ctx: dict[str, Any]) -> tuple[Any, int, str, float, str]:
+    """``(Theta, k, status, margin, how)`` of one route (``"explicit"`` or ``"sdp"``), full order first."""
+    log, deadline, verbose = ctx["log"], ctx["deadline"], ctx["verbose"]
     k = Ps.nx
-    # the gain-minimising second stage costs one more large SDP: only on small plants
-    theta, status, margin = ga.controller_lmi_cv(Ps, cond.R, cond.S, g2, plan["solver"], log,
-                                                 deadline - time.perf_counter(), verbose,
-                                                 minimise_gain=Ps.nx <= 12)
+    if route == "explicit":
+        theta, status, margin = gc.explicit_controller_cv(Ps, cond.R, cond.S, g2)
+    else:
+        # the gain-minimising second stage costs one more large SDP: only on small plants
+        theta, status, margin = gc.controller_lmi_cv(Ps, cond.R, cond.S, g2, plan["solver"], log,
+                                                     deadline - time.perf_counter(), verbose,
+                                                     minimise_gain=Ps.nx <= 12)
+    how = f"{route} full order"
     if theta is None or margin >= 0:
         # reduced order (rank(I - RS) < n) or failed: the closed-loop Lyapunov matrix route
-        X = ga.closed_loop_lyapunov(cond.R, cond.S)
+        X = gc.closed_loop_lyapunov(cond.R, cond.S)
         k = X.shape[0] - Ps.nx
-        theta, status, margin = ga.controller_lmi(Ps, X, g2, plan["solver"], log,
-                                                  deadline - time.perf_counter(), verbose)
-    if theta is None or margin >= 0:
-        return f"controller {plan} backoff {bo:g}: {status}, margin {margin:.3g}"
+        if route == "explicit":
+            theta, status, margin = gc.explicit_controller_xcl(Ps, X, g2)
+        else:
+            theta, status, margin = gc.controller_lmi(Ps, X, g2, plan["solver"], log,
+                                                      deadline - time.perf_counter(), verbose)
+        how = f"{route} closed-loop Lyapunov, order {k}"
+    return theta, k, status, margin, how
+
+
+def _verify(plant: GeneralizedPlant, theta: np.ndarray, k: int, sc: ga.Scaling, gamma_lmi: float,
+            gamma_tol: float) -> tuple[control.StateSpace, control.StateSpace, float, np.ndarray] | str:
+    """Step 7: ``(K, closed loop, ||closed loop||_inf, poles)`` on the unscaled plant, or why not."""
     try:
         K = _controller(theta, k, sc, plant)
         cl = lft(plant, K)
     except SynthesisError as exc:
-        return f"reconstruction {plan}: {exc}"
+        return f"reconstruction: {exc}"
     poles = cl.poles()
     if poles.size and not np.all(poles.real < 0):
-        return f"verify {plan} backoff {bo:g}: closed loop unstable (max Re = {poles.real.max():.3g})"
+        return f"closed loop unstable (max Re = {poles.real.max():.3g})"
     try:
         gamma = float(hinfnorm(cl).value)
     except SynthesisError as exc:
-        return f"verify {plan}: {exc}"
+        return f"verify: {exc}"
     if gamma > gamma_lmi * (1 + gamma_tol) + 1e-12:
-        return (f"verify {plan} backoff {bo:g}: norm {gamma:.6g} > gamma_lmi (1 + {gamma_tol:g}) = "
-                f"{gamma_lmi * (1 + gamma_tol):.6g}")
-    return K, cl, gamma, cond, k, margin, poles, g1, g2
+        return f"norm {gamma:.6g} > gamma_lmi (1 + {gamma_tol:g}) = {gamma_lmi * (1 + gamma_tol):.6g}"
+    return K, cl, gamma, poles
 
 
 # --------------------------------------------------------------------------- synthesis
@@ -391,7 +450,7 @@ def hinfsyn_lmi(
         if isinstance(out, str):
             failures.append(out)
             continue
-        K, cl, gamma, cond, k, margin, poles, g1, g2 = out
+        K, cl, gamma, cond, k, margin, poles, g1, g2, how = out
         Ps, sc, pr, rs = prep[:4]
         T = sc.T
         Ti = np.linalg.inv(T)
@@ -408,6 +467,7 @@ def hinfsyn_lmi(
             "gamma_controller": g2,
             "t": cond.t,
             "margin": margin,
+            "reconstruction": how,
             "lmi_status": rs.status,
             "certificate": cert_note,
             "max_closed_loop_real_part": float(poles.real.max()) if poles.size else None,
