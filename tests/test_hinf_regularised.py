@@ -146,3 +146,29 @@ def test_errors():
     # a budget too small for one Riccati evaluation: no unverified controller comes back
     with pytest.raises(SolverError, match="no regularised Riccati controller verified"):
         hinfsyn_regularised(P, time_limit=1e-9)
+
+
+def test_fragile_steps_are_rejected_roc4():
+    # ROC4 (D21 = 0, D12 rank 1 of 2, imaginary-axis zeros left after the D12/D21 regularisation):
+    # below eps = 1e-2 the central controllers are so ill-conditioned that a 1e-12 relative
+    # perturbation of their entries moves the closed-loop norm by more than 1e-3 or destabilises it
+    # (measured at eps = 1e-6: hinfnorm 8.43 where SLICOT AB13DD says 14.3); such steps must fail
+    P = _plant("ROC4")
+    res = hinfsyn_regularised(P)
+    _check_verified(P, res)
+    steps = res.diagnostics["steps"]
+    assert any(s["status"].startswith("fragile") for s in steps)
+    chosen = [s for s in steps if s["status"] == "verified" and s["eps"] == res.diagnostics["eps"]]
+    assert chosen and chosen[0]["fragility"] <= 1e-3
+    assert res.diagnostics["eps_x"] > 0
+
+
+@pytest.mark.slycot
+@pytest.mark.parametrize("name", ["ROC4", "PAS", "NN11"])
+def test_verified_norm_against_ab13dd(name):
+    # the reported norm recomputed by SLICOT AB13DD (python-control linfnorm), independently of hinfnorm
+    pytest.importorskip("slycot")
+    P = _plant(name)
+    res = hinfsyn_regularised(P)
+    value = control.linfnorm(lft(P, res.K), tol=1e-10)[0]
+    assert value == pytest.approx(res.gamma, rel=1e-4)
