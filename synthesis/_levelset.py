@@ -39,7 +39,7 @@ import scipy.linalg as sla
 from .errors import SynthesisError
 
 _lp = sla.lapack
-_dgeev, _zgesv, _zgesdd, _dgesv = _lp.dgeev, _lp.zgesv, _lp.zgesdd, _lp.dgesv
+_dgeev, _zgesv, _zgesdd, _dgesdd = _lp.dgeev, _lp.zgesv, _lp.zgesdd, _lp.dgesdd
 _zgetrf, _zgetrs, _zgecon, _zgeev = _lp.zgetrf, _lp.zgetrs, _lp.zgecon, _lp.zgeev
 
 MAX_ITERATIONS = 100
@@ -52,8 +52,9 @@ _MODAL_COND = 1e8
 _ZGEEV_MAX = 10
 # below this many frequencies a batched SVD is cheaper than the Gram formulas for min(p, m) >= 3
 _SVD_MAX_STACK = 12
-# up to this many frequencies, sigma_max of small matrices is computed in plain Python
-_PY_MAX_STACK = 4
+# up to this many frequencies, sigma_max for min(p, m) = 2 (3) is computed in plain Python
+_PY_MAX_STACK2 = 8
+_PY_MAX_STACK3 = 10
 # at most this many refinements of a peak by successive parabolas (:func:`_peak`)
 _POLISH_STEPS = 3
 # half-width of the parabola at a pole candidate, relative to |Re lam|
@@ -106,79 +107,31 @@ def _smax(G: np.ndarray) -> float:
         return math.sqrt(np.vdot(G, G).real)
     if p == 2 or m == 2:
         X = G if m == 2 else G.T
-        Gm = (X.conj().T @ X).tolist()
-        a, d, b = Gm[0][0].real, Gm[1][1].real, Gm[0][1]
-        h = 0.5 * (a - d)
-        return math.sqrt(0.5 * (a + d) + math.sqrt(h * h + b.real * b.real + b.imag * b.imag))
-    gesdd = _zgesdd if np.iscomplexobj(G) else _lp.dgesdd
+        return _gram2_py((X.conj().T @ X).tolist())
+    gesdd = _zgesdd if np.iscomplexobj(G) else _dgesdd
     _, s, _, info = gesdd(G, compute_uv=0)
     if info != 0:  # pragma: no cover - gesdd convergence failure
         s = np.linalg.svd(G, compute_uv=False)
     return float(s[0])
 
 
-def _smax_stack(G: np.ndarray) -> np.ndarray:
-    """Largest singular value of each ``G[i]`` (shape (K, p, m)), shape (K,); formulas of :func:`_smax`.
-
-    A few small matrices (``K <= 4`` with ``min(p, m) <= 2``, ``K <= 2`` with ``min(p, m) = 3``) are done
-    in plain Python (:func:`_smax_py`),
-    which costs less than the NumPy calls.
-    """
-    K, p, m = G.shape
-    k = min(p, m)
-    if (K <= _PY_MAX_STACK and k <= 2 or K <= 2 and k == 3) and max(p, m) <= 6:
-        return np.array([_smax_py(Gi, p > m) for Gi in G.tolist()])
-    if k == 1:
-        Y = G.reshape(K, p * m)
-        return np.sqrt((Y * Y.conj()).real.sum(axis=1))
-    if k == 2:
-        X = G if m == 2 else np.swapaxes(G, 1, 2)
-        Gm = np.swapaxes(X.conj(), 1, 2) @ X
-        a, d, b = Gm[:, 0, 0].real, Gm[:, 1, 1].real, Gm[:, 0, 1]
-        h = 0.5 * (a - d)
-        return np.sqrt(0.5 * (a + d) + np.sqrt(h * h + (b * b.conj()).real))
-    if k == 3 and K > _SVD_MAX_STACK:
-        X = G if m <= p else np.swapaxes(G, 1, 2)
-        return np.sqrt(_lmax3(np.swapaxes(X.conj(), 1, 2) @ X))  # Gram matrix, (K, 3, 3)
-    if K <= _SVD_MAX_STACK:
-        return np.linalg.svd(G, compute_uv=False)[:, 0]
-    X = G if m <= p else np.swapaxes(G, 1, 2)
-    Gm = np.swapaxes(X.conj(), 1, 2) @ X  # Gram matrix, (K, k, k) with k = min(p, m)
-    return np.sqrt(np.maximum(np.linalg.eigvalsh(Gm)[:, -1], 0.0))
+def _gram2_py(M: list) -> float:
+    """``sqrt(lambda_max)`` of one Hermitian PSD 2 x 2 matrix given as nested lists (closed form)."""
+    (a, b), (_, d) = M
+    a, d = a.real, d.real
+    h = 0.5 * (a - d)
+    return math.sqrt(0.5 * (a + d) + math.sqrt(h * h + b.real * b.real + b.imag * b.imag))
 
 
-def _smax_py(rows: list, tall: bool) -> float:
-    """Largest singular value of a small matrix given as nested lists (``min(p, m) <= 3``).
-
-    The Gram matrix of the short side (rows if ``p <= m``, columns if ``tall``) and the closed forms
-    of its largest eigenvalue: 1 x 1 trivially, 2 x 2 as in :func:`_smax`, 3 x 3 trigonometric as in
-    :func:`_lmax3`.
-    """
-    vecs = list(zip(*rows, strict=True)) if tall else rows
-    k = len(vecs)
-    if k == 1:
-        return math.sqrt(sum(z.real * z.real + z.imag * z.imag for z in vecs[0]))
-    if k == 2:
-        a = d = 0.0
-        b = 0j
-        for x, y in zip(vecs[0], vecs[1], strict=True):
-            a += x.real * x.real + x.imag * x.imag
-            d += y.real * y.real + y.imag * y.imag
-            b += x * y.conjugate()
-        h = 0.5 * (a - d)
-        return math.sqrt(0.5 * (a + d) + math.sqrt(h * h + b.real * b.real + b.imag * b.imag))
-    a = b = c = 0.0
-    d = e = f = 0j
-    for x, y, z in zip(vecs[0], vecs[1], vecs[2], strict=True):
-        a += x.real * x.real + x.imag * x.imag
-        b += y.real * y.real + y.imag * y.imag
-        c += z.real * z.real + z.imag * z.imag
-        d += x * y.conjugate()
-        e += y * z.conjugate()
-        f += x * z.conjugate()
+def _gram3_py(M: list) -> float:
+    """``sqrt(lambda_max)`` of one Hermitian PSD 3 x 3 matrix given as nested lists (form of :func:`_lmax3`)."""
+    (a, d, f), (_, b, e), (_, _, c) = M
+    a, b, c = a.real, b.real, c.real
     q = (a + b + c) / 3.0
     a, b, c = a - q, b - q, c - q
-    dd, ee, ff = abs(d) ** 2, abs(e) ** 2, abs(f) ** 2
+    dd = d.real * d.real + d.imag * d.imag
+    ee = e.real * e.real + e.imag * e.imag
+    ff = f.real * f.real + f.imag * f.imag
     p2 = (a * a + b * b + c * c + 2.0 * (dd + ee + ff)) / 6.0
     det = a * b * c + 2.0 * (d * e * f.conjugate()).real - a * ee - b * ff - c * dd
     p = math.sqrt(p2)
@@ -186,12 +139,45 @@ def _smax_py(rows: list, tall: bool) -> float:
     return math.sqrt(max(q + 2.0 * p * math.cos(math.acos(r) / 3.0), 0.0))
 
 
+def _smax_stack(G: np.ndarray) -> np.ndarray:
+    """Largest singular value of each ``G[i]`` (shape (K, p, m)), shape (K,).
+
+    ``min(p, m) = 1``: vector norms. ``min(p, m) = k = 2, 3``: the largest eigenvalue of the k x k Gram
+    matrix of the short side (one batched product), by the closed forms of :func:`_smax` and
+    :func:`_lmax3`, evaluated in plain Python for a few matrices (``K <= 8`` and ``K <= 10``: cheaper
+    than the NumPy calls) and vectorised otherwise. ``k >= 4``: a batched SVD (``K <= 12``) or the
+    Hermitian eigenvalues of the Gram matrices.
+    """
+    K, p, m = G.shape
+    k = min(p, m)
+    if k == 0:
+        return np.zeros(K)
+    if k == 1:
+        Y = G.reshape(K, p * m)
+        return np.sqrt((Y * Y.conj()).real.sum(axis=1))
+    if k > 3 and K <= _SVD_MAX_STACK:
+        return np.linalg.svd(G, compute_uv=False)[:, 0]
+    X = G if m <= p else np.swapaxes(G, 1, 2)
+    Gm = np.swapaxes(X.conj(), 1, 2) @ X  # Gram matrix, (K, k, k)
+    if k == 2:
+        if K <= _PY_MAX_STACK2:
+            return np.array([_gram2_py(M) for M in Gm.tolist()])
+        a, d, b = Gm[:, 0, 0].real, Gm[:, 1, 1].real, Gm[:, 0, 1]
+        h = 0.5 * (a - d)
+        return np.sqrt(0.5 * (a + d) + np.sqrt(h * h + (b * b.conj()).real))
+    if k == 3:
+        if K <= _PY_MAX_STACK3:
+            return np.array([_gram3_py(M) for M in Gm.tolist()])
+        return np.sqrt(_lmax3(Gm))
+    return np.sqrt(np.maximum(np.linalg.eigvalsh(Gm)[:, -1], 0.0))
+
+
 def _lmax3(M: np.ndarray) -> np.ndarray:
     """Largest eigenvalue of each Hermitian positive semidefinite 3 x 3 ``M[i]`` (trigonometric form).
 
     With ``q = tr(M)/3``, ``p = ||M - q I||_F / sqrt(6)`` and ``r = det(M - q I) / (2 p^3)``:
-    ``lambda_max = q + 2 p cos(arccos(r) / 3)`` (Smith 1961; both terms non-negative). Used only to
-    choose frequencies, never for a returned value.
+    ``lambda_max = q + 2 p cos(arccos(r) / 3)`` (Smith 1961; both terms non-negative, the shift by
+    ``q`` keeps a nearly scalar ``M`` accurate).
     """
     a, b, c = M[:, 0, 0].real, M[:, 1, 1].real, M[:, 2, 2].real
     d, e, f = M[:, 0, 1], M[:, 1, 2], M[:, 0, 2]
@@ -209,46 +195,51 @@ def _lmax3(M: np.ndarray) -> np.ndarray:
 class Response:
     """Largest singular value of ``G(j w) = C (j w I - A)^-1 B + D`` at many frequencies.
 
-    Uses the eigen-decomposition ``A = V diag(lam) V^-1`` (vectorised over frequencies) when ``V`` is
-    well conditioned (``cond_1(V) < 1e8``, estimated by LAPACK ``zgecon``), otherwise batched linear
+    Uses the eigen-decomposition ``A = V diag(lam) V^-1`` when ``V`` is well conditioned
+    (``cond_1(V) < 1e8``, estimated by LAPACK ``zgecon``): with ``mu = j lam`` and the residues
+    ``M_i = -j (C v_i)(V^-1 B)_i`` flattened to an (n, p m) matrix, ``G(j w_k) = sum_i M_i / (w_k + mu_i)
+    + D`` for all frequencies is one reciprocal and one matrix product. Otherwise batched linear
     solves. :meth:`exact` always uses a linear solve (LAPACK ``zgesv``).
     """
 
     def __init__(self, A, B, C, D, lam, V):
         self.A, self.B, self.C, self.D = A, B, C, D
         self.n = n = A.shape[0]
+        self.p, self.m = p, m = D.shape
         self.lam = lam
         self.modal = False
-        self.Bc = B.astype(complex)
-        self.negA = -A.astype(complex)
-        self.Cc = C.astype(complex)
-        self.diag = slice(None, None, n + 1)
-        self.d_scalar = float(D[0, 0]) if D.shape == (1, 1) else None
+        self.res = None
+        self.jeye = np.eye(n) * 1j
         if V is not None:
             lu, piv, info = _zgetrf(V)
             if info == 0:
-                # dgeev's eigenvectors have unit 2-norm, so ||V||_1 <= sqrt(n) (an upper bound)
+                # the eigenvectors have unit 2-norm, so ||V||_1 <= sqrt(n) (an upper bound)
                 rcond, info2 = _zgecon(lu, math.sqrt(n))
                 if info2 == 0 and rcond * _MODAL_COND > 1.0:
-                    VB, _ = _zgetrs(lu, piv, self.Bc)
+                    VB, _ = _zgetrs(lu, piv, B)
                     self.modal = True
-                    self.CV = C @ V
+                    self.CV = CV = C @ V
                     self.VB = VB
-                    if self.d_scalar is not None:  # SISO: residues C v_i (V^-1 B)_i
-                        self.res = self.CV[0] * VB[:, 0]
+                    self.mu = lam * 1j  # 1 / (j w - lam) = -j / (w + mu)
+                    if p == m == 1:  # SISO: residues -j (C v_i) (V^-1 B)_i
+                        self.res = (CV[0] * VB[:, 0]) * -1j
+                        self.d0 = float(D[0, 0])
+                    else:
+                        self.Mf = (CV.T[:, :, None] * (VB * -1j)[:, None, :]).reshape(n, p * m)
+                        self.Df = D.ravel()
 
     def many(self, w: np.ndarray) -> np.ndarray:
         """``sigma_max(G(j w_k))`` for each ``w_k`` of the 1-D array ``w`` (modal when possible)."""
         if self.modal:
-            R = 1.0 / (1j * w[:, None] - self.lam)
-            if self.d_scalar is not None:
-                return np.abs(R @ self.res + self.d_scalar)
-            G = (self.CV * R[:, None, :]) @ self.VB + self.D
+            R = 1.0 / (w[:, None] + self.mu)
+            if self.res is not None:
+                return np.abs(R @ self.res + self.d0)
+            G = (R @ self.Mf + self.Df).reshape(len(w), self.p, self.m)
         else:
-            M = np.repeat(self.negA[None], len(w), axis=0)
-            M.reshape(len(w), -1)[:, self.diag] += 1j * w[:, None]
+            M = np.repeat(-self.A.astype(complex)[None], len(w), axis=0)
+            M.reshape(len(w), -1)[:, :: self.n + 1] += 1j * w[:, None]
             try:
-                G = self.C @ np.linalg.solve(M, self.Bc) + self.D
+                G = self.C @ np.linalg.solve(M, self.B.astype(complex)) + self.D
             except np.linalg.LinAlgError as exc:
                 raise SynthesisError("hinfnorm: sys has a pole on the imaginary axis (singular "
                                      "frequency response); its norm is infinite") from exc
@@ -269,13 +260,13 @@ class Response:
         """``sigma_max(G(j w))`` by a linear solve (``sigma_max(D)`` at infinity)."""
         if math.isinf(w):
             return _smax(self.D)
-        M = self.negA.copy()
-        M.flat[self.diag] += 1j * w
-        _, _, X, info = _zgesv(M, self.Bc)
+        M = self.jeye * w
+        M -= self.A
+        _, _, X, info = _zgesv(M, self.B, overwrite_a=1)
         if info != 0:
             raise SynthesisError(f"hinfnorm: sys has a pole at j*{w:.6g} (singular frequency response); "
                                  "its norm is infinite")
-        return _smax(self.Cc @ X + self.D)
+        return _smax(self.C @ X + self.D)
 
 
 def local_peaks(resp: Response, w0: np.ndarray, width: np.ndarray, steps: int = 12) -> tuple[float, float]:
@@ -313,30 +304,42 @@ def local_peaks(resp: Response, w0: np.ndarray, width: np.ndarray, steps: int = 
     return best_w, best_g
 
 
-def _peak(resp: Response, w: np.ndarray, h: np.ndarray, tol: float,
+def _peak(resp: Response, w: list, h: list, tol: float,
           level: float = -1.0) -> tuple[float, float] | None:
     """Best peak near the points ``w``: three-point parabolas, then successive parabolas around the best.
 
     The ``3 len(w)`` points ``w, w - h, w + h`` are evaluated at once (``h = 0`` or ``w < h``: no
     parabola); around the best triple the vertex of the parabola through ``1 / sigma^2`` (exact for a
-    single dominant pole) is taken as the centre of
-    a new triple of half-width ``0.03 h``, and so on, until the parabola's maximum promises (or a step
-    gives) less than ``tol / 2`` relative gain, or after :data:`_POLISH_STEPS` steps (each one
-    vectorised evaluation). The
-    best point seen is evaluated exactly: returns ``(frequency, exact sigma_max)``, an attained
-    singular value. This only accelerates the level-set iteration (a peak found within ``tol`` of the
-    norm saves a Hamiltonian eigenvalue problem); it never certifies anything. Returns None, without
-    polishing, if no sampled value exceeds ``level`` (step 4 of [1] then stops).
+    single dominant pole) is taken as the centre of a new triple of half-width ``0.03 h``, and so on,
+    until the parabola's maximum promises (or a step gives) less than ``tol / 2`` relative gain, or
+    after :data:`_POLISH_STEPS` steps (each one vectorised evaluation; the last vertex is evaluated
+    alone, exactly). The best point seen is evaluated exactly: returns ``(frequency, exact
+    sigma_max)``, an attained singular value. This only accelerates the level-set iteration (a peak
+    found within ``tol`` of the norm saves a Hamiltonian eigenvalue problem); it never certifies
+    anything. Returns None, without polishing, if no sampled value exceeds ``level`` (step 4 of [1]
+    then stops).
+
+    Parameters
+    ----------
+    resp : Response
+        Frequency response evaluator.
+    w, h : list of float
+        Centres [rad/s] and half-widths [rad/s] of the first parabolas (same length).
+    tol, level : float
+        Relative tolerance of the norm; level that a sampled value must exceed.
     """
     K = len(w)
-    h = np.where((w >= h) & (h > 0), h, 0.0)
-    g = resp.many(np.concatenate([w, w - h, w + h])).reshape(3, K)
-    j, i = divmod(int(g.argmax()), K)
-    if g[j, i] <= level:
+    h = [hi if 0.0 < hi <= wi else 0.0 for wi, hi in zip(w, h, strict=True)]
+    g = resp.many(np.array(w + [wi - hi for wi, hi in zip(w, h, strict=True)]
+                           + [wi + hi for wi, hi in zip(w, h, strict=True)]))
+    top = int(g.argmax())
+    g_best = float(g[top])
+    if g_best <= level:
         return None
-    wc, hc = float(w[i]), float(h[i])
-    gv, gl, gr = float(g[0, i]), float(g[1, i]), float(g[2, i])
-    w_best, g_best = wc + (0.0, -hc, hc)[j], float(g[j, i])
+    j, i = divmod(top, K)
+    wc, hc = w[i], h[i]
+    gv, gl, gr = float(g[i]), float(g[K + i]), float(g[2 * K + i])
+    w_best = wc + (0.0, -hc, hc)[j]
     for step in range(_POLISH_STEPS + 1):
         if not (hc > 0 and gv > 0 and gl > 0 and gr > 0):
             break
@@ -354,87 +357,101 @@ def _peak(resp: Response, w: np.ndarray, h: np.ndarray, tol: float,
         if u_min > 0 and 1.0 / math.sqrt(u_min) - g_best <= 0.5 * tol * g_best:
             break
         hc *= _SHRINK
-        last = step == _POLISH_STEPS or not (0.0 < hc < wv)
-        pts = np.array([wv]) if last else np.array([wv, wv - hc, wv + hc])
-        g3 = resp.many(pts).tolist()
-        previous = g_best
-        if g3[0] > g_best:
-            w_best, g_best = wv, g3[0]
-        if last:
+        if step == _POLISH_STEPS or not (0.0 < hc < wv):  # last step: the vertex alone, exactly
+            gx = resp.exact(wv)
+            if gx > g_best:
+                return wv, gx
             break
-        if g3[1] > g_best:
-            w_best, g_best = wv - hc, g3[1]
-        if g3[2] > g_best:
-            w_best, g_best = wv + hc, g3[2]
+        gv, gl, gr = resp.many(np.array([wv, wv - hc, wv + hc])).tolist()
+        previous = g_best
+        if gv > g_best:
+            w_best, g_best = wv, gv
+        if gl > g_best:
+            w_best, g_best = wv - hc, gl
+        if gr > g_best:
+            w_best, g_best = wv + hc, gr
         if g_best - previous <= 0.5 * tol * g_best:
             break
-        wc, gv, gl, gr = wv, g3[0], g3[1], g3[2]
+        wc = wv
     return w_best, resp.exact(w_best)
 
 
 def hamiltonian_factory(A, B, C, D):
-    """Return ``H(gamma)`` of eq. (3) of [1] (``gamma > sigma_max(D)``), shape (2n, 2n), Fortran order::
+    """Return ``H(gamma)`` of eq. (3) of [1] (``gamma > sigma_max(D)``), shape (2n, 2n)::
 
         H = [[A - B R^-1 D' C,   -gamma B R^-1 B'],
              [gamma C' S^-1 C,  -A' + C' D R^-1 B']],   R = D'D - gamma^2 I,  S = DD' - gamma^2 I.
 
-    The gamma-independent products are precomputed; each call solves with ``R`` and ``S`` (LAPACK
-    ``dgesv``, m x m and p x p), so a single call (the usual case once the peak is polished) costs
-    little more than assembling the blocks. For ``D = 0``: ``H = [[A, B B' / gamma], [-C' C / gamma, -A']]``.
+    With the SVD ``D = U Sigma W'`` (singular values ``s_i``, ``s_i = 0`` beyond ``min(p, m)``),
+    ``Bt = B W`` and ``Ct = U' C``, every gamma-dependent block is a sum of rank-one terms with scalar
+    weights ``s_i / (s_i^2 - gamma^2)`` or ``gamma / (s_i^2 - gamma^2)``::
+
+        H(gamma) = [[A, 0], [0, -A']] + P diag(c(gamma)) Q,
+
+    ``P`` (2n, k) and ``Q`` (k, 2n) fixed, ``k = 2 min(p, m) + m + p``; a call costs one small matrix
+    product (and ``s_i^2 - gamma^2 = (s_i - gamma)(s_i + gamma)`` stays accurate for gamma close to
+    ``sigma_max(D)``). For ``D = 0``: ``H = [[A, B B' / gamma], [-C' C / gamma, -A']]``. The result is
+    C-ordered; its transpose (Fortran-ordered) has the same eigenvalues.
     """
     n = A.shape[0]
     p, m = D.shape
-    mAt = -A.T
+    base = np.zeros((2 * n, 2 * n))
+    base[:n, :n] = A
+    base[n:, n:] = -A.T
     if not D.any():
-        BBt, CtC = B @ B.T, C.T @ C
+        Hd = np.zeros((2 * n, 2 * n))
+        Hd[:n, n:] = B @ B.T
+        Hd[n:, :n] = -(C.T @ C)
 
         def ham0(gamma: float) -> np.ndarray:
-            H = np.empty((2 * n, 2 * n), order="F")
-            H[:n, :n] = A
-            H[:n, n:] = BBt * (1.0 / gamma)
-            H[n:, :n] = CtC * (-1.0 / gamma)
-            H[n:, n:] = mAt
-            return H
+            return base + Hd * (1.0 / gamma)
 
         return ham0
-    DtD, DDt = D.T @ D, D @ D.T
-    rhs = np.empty((m, 2 * n))  # [D'C, B']
-    rhs[:, :n] = D.T @ C
-    rhs[:, n:] = B.T
-    dm, dp = slice(None, None, m + 1), slice(None, None, p + 1)
+    U, sv, Wt, info = _dgesdd(D)
+    if info != 0:  # pragma: no cover - gesdd convergence failure
+        U, sv, Wt = np.linalg.svd(D)
+    r = len(sv)
+    Bt, Ct = B @ Wt.T, U.T @ C  # (n, m), (p, n)
+    k = 2 * r + m + p
+    P = np.zeros((2 * n, k))
+    Q = np.zeros((k, 2 * n))
+    # rows/columns: [TL: i < r | TR: i < m | BL: i < p | BR: i < r]
+    P[:n, :r] = Bt[:, :r]
+    P[:n, r:r + m] = Bt
+    P[n:, r + m:r + m + p] = Ct.T
+    P[n:, r + m + p:] = Ct[:r].T
+    Q[:r, :n] = Ct[:r]
+    Q[r:r + m, n:] = Bt.T
+    Q[r + m:r + m + p, :n] = Ct
+    Q[r + m + p:, n:] = Bt[:, :r].T
+    s = sv.tolist()
+    s_m = s + [0.0] * (m - r)
+    s_p = s + [0.0] * (p - r)
 
     def ham(gamma: float) -> np.ndarray:
-        g2 = gamma * gamma
-        R = DtD.copy()
-        R.flat[dm] -= g2
-        S = DDt.copy()
-        S.flat[dp] -= g2
-        _, _, X, info = _dgesv(R, rhs)
-        _, _, Y, info2 = _dgesv(S, C)
-        if info != 0 or info2 != 0:
-            raise SynthesisError(f"hinfnorm: gamma = {gamma:.6g} is a singular value of D (R or S singular)")
-        H = np.empty((2 * n, 2 * n), order="F")
-        H11 = A - B @ X[:, :n]
-        H[:n, :n] = H11
-        H[:n, n:] = (B @ X[:, n:]) * (-gamma)
-        H[n:, :n] = (C.T @ Y) * gamma
-        H[n:, n:] = -H11.T
-        return H
+        c = [-si / ((si - gamma) * (si + gamma)) for si in s]
+        c += [-gamma / ((si - gamma) * (si + gamma)) for si in s_m]
+        c += [gamma / ((si - gamma) * (si + gamma)) for si in s_p]
+        c += [si / ((si - gamma) * (si + gamma)) for si in s]
+        return base + (P * c) @ Q
 
     return ham
 
 
-def imag_axis_frequencies(H: np.ndarray, scale: float | None = None) -> np.ndarray:
+def imag_axis_frequencies(H: np.ndarray, scale: float | None = None, overwrite: bool = False) -> np.ndarray:
     """Sorted non-negative frequencies ``w`` of eigenvalues ``j w`` of ``H`` (numerically on the axis).
 
     An eigenvalue counts as imaginary when ``|Re lambda| < 1e-6 * max(|lambda|, 1e-6 ||H||_1)``; the
     threshold is deliberately loose (spurious frequencies only add midpoint evaluations, while a
     missed crossing would stop the iteration early). ``H`` is real, so its eigenvalues come in
-    conjugate pairs: one member of each pair (``Im lambda >= 0``) is kept.
+    conjugate pairs: one member of each pair (``Im lambda >= 0``) is kept. A C-ordered ``H`` is
+    passed to LAPACK ``dgeev`` as its (Fortran-ordered) transpose, which has the same eigenvalues;
+    ``overwrite`` lets LAPACK destroy ``H``.
     """
     if scale is None:
         scale = float(np.abs(H).sum(axis=0).max())
-    wr, wi, _, _, info = _dgeev(H, compute_vl=0, compute_vr=0)
+    Hf = H.T if H.flags.c_contiguous else H
+    wr, wi, _, _, info = _dgeev(Hf, compute_vl=0, compute_vr=0, overwrite_a=1 if overwrite else 0)
     if info != 0:
         raise SynthesisError(f"hinfnorm: the Hamiltonian eigenvalue problem did not converge (LAPACK "
                              f"dgeev info={info}); try a larger tol or a better scaled realisation")
@@ -486,12 +503,13 @@ def level_set(A, B, C, D, tol: float, lam, V) -> tuple[float, float, float, floa
     else:
         # candidates 0, |lam_i| and Im lam_i (one pole of each conjugate pair), each with a parabola of
         # half-width |Re lam_i| / 4
-        up = lam.imag >= 0
-        lu = lam[up]
-        half = _CAND_WIDTH * np.abs(lu.real)
-        cands = np.concatenate([[0.0], np.abs(lu), lu.imag])
-        widths = np.concatenate([[0.0], half, half])
-        w_peak, gamma_lb = _peak(resp, cands, widths, tol)  # type: ignore[misc]  # level < 0: never None
+        cw, ch = [0.0], [0.0]
+        for z in lam.tolist():
+            if z.imag >= 0.0:
+                hz = _CAND_WIDTH * abs(z.real)
+                cw += [abs(z), z.imag]
+                ch += [hz, hz]
+        w_peak, gamma_lb = _peak(resp, cw, ch, tol)  # type: ignore[misc]  # level < 0: never None
     if sig_d >= gamma_lb:
         gamma_lb, w_peak = sig_d, math.inf
     if gamma_lb == 0.0:  # G == 0
@@ -505,7 +523,7 @@ def level_set(A, B, C, D, tol: float, lam, V) -> tuple[float, float, float, floa
         H = ham(gamma)
         if scale is None:  # ||H||_1 at the first level (changes little with gamma)
             scale = float(np.abs(H).sum(axis=0).max())
-        w = imag_axis_frequencies(H, scale)
+        w = imag_axis_frequencies(H, scale, overwrite=True)
         if w.size == 0:  # Step 3: no imaginary eigenvalue -> gamma is an upper bound
             return gamma_lb, w_peak, gamma_lb, gamma, iterations
         # Step 4: midpoints of consecutive crossings, eq. (9) ([2]: the set {sigma_max > gamma} is a
@@ -521,7 +539,9 @@ def level_set(A, B, C, D, tol: float, lam, V) -> tuple[float, float, float, floa
                 wk, _ = local_peaks(resp, np.array([wk]), np.array([0.25 * (w[k + 1] - w[k])]))
             gk = resp.exact(wk)
         else:
-            found = _peak(resp, 0.5 * (w[:-1] + w[1:]), 0.25 * np.diff(w), tol, level=gamma)
+            wl = w.tolist()
+            found = _peak(resp, [0.5 * (a + b) for a, b in zip(wl[:-1], wl[1:], strict=True)],
+                          [0.25 * (b - a) for a, b in zip(wl[:-1], wl[1:], strict=True)], tol, level=gamma)
             if found is None:  # no midpoint (nor its neighbours) above the level: see below
                 return gamma_lb, w_peak, gamma_lb, gamma, iterations
             wk, gk = found
