@@ -41,16 +41,33 @@ statuses of every attempt. Clarabel is called with ``accept_unknown=True`` so th
 ``AlmostSolved``/``InsufficientProgress`` answers come back as ``optimal_inaccurate``; they are used
 as candidates and only ever accepted through the verification of step 7.
 
-Riccati fallback (``riccati_fallback=True``, the default): when every attempt made fails (at least one
-SDP must have been attempted within ``time_limit``), or the verified
-LMI gamma is more than 10% above the Riccati one, and the problem is *regular* (D12 full column rank,
-D21 full row rank, no imaginary-axis invariant zeros; see
-:func:`synthesis.hinf_riccati.regularity_defects`), the Glover-Doyle solution
-:func:`synthesis.hinf_riccati.hinfsyn_riccati` is tried and its verified controller returned
-(``diagnostics['route'] == 'riccati'``, ``gamma_lmi`` then holds the Riccati gamma, and
-``diagnostics['lmi_failures']`` / ``diagnostics['lmi_gamma']`` what the LMI route gave). Stiff
-weights (S&P Ex. 2.11 with ``W1 = ((s/sqrt(1.5) + 10)/(s + 1e-3))^2``, DC gain 1e8) need it: there
-``eig(RS) ~ 1e15`` and with ``||R||, ||S|| <= 1e8`` the LMI optimum is ~6.8e3, not 2.208.
+Riccati routes (``riccati_fallback=True``, the default; ``diagnostics['route']`` says which answer
+came back: ``'lmi'``, ``'riccati'`` or ``'riccati-regularised'``; a Riccati answer carries
+``diagnostics['lmi_gamma']`` / ``['lmi_failures']``, what the LMI attempts gave, and an LMI answer
+``diagnostics['riccati_gamma']``). Every route returns only verified controllers. By problem kind:
+
+* *Regular* (D12 full column rank, D21 full row rank, no imaginary-axis invariant zeros; see
+  :func:`synthesis.hinf_riccati.regularity_defects`): the Glover-Doyle solution
+  :func:`synthesis.hinf_riccati.hinfsyn_riccati` is computed first (a fraction of a second). An LMI
+  plan whose gamma minimum exceeds 1.1 x the Riccati gamma is skipped (no reconstruction is tried),
+  and so is the second solver's plan (SCS: a last resort for when nothing verified);
+  the Riccati controller is returned when every LMI attempt fails (at least one SDP must have been
+  attempted within ``time_limit``) or the verified LMI gamma is more than 10% above it
+  (``gamma_lmi`` then holds the Riccati gamma). Stiff weights (S&P Ex. 2.11 with
+  ``W1 = ((s/sqrt(1.5) + 10)/(s + 1e-3))^2``, DC gain 1e8) need it: there ``eig(RS) ~ 1e15`` and
+  with ``||R||, ||S|| <= 1e8`` the LMI optimum is ~6.8e3, not 2.208.
+* *Rank-singular* (D12 or D21 rank-deficient): before the LMIs,
+  :func:`synthesis.hinf_regular.hinfsyn_regularised` (Glover-Doyle on ``z' = [z; eps u]``,
+  ``y = C2 x + D21 w + eps v`` for a decreasing eps, every step verified on the ORIGINAL plant) gets
+  at most ``REGULARISED_SHARE`` of ``time_limit``. If it verifies, the LMI attempts get at most
+  ``LMI_SHARE_AFTER_REGULARISED`` of ``time_limit`` more, and the verified result with the smaller
+  closed-loop norm is returned. The reason: for these problems the gamma infimum is approached only
+  as ``R`` or ``S`` grow without bound, where the bounded SDPs stall (COMPleib AC13, JE1, JE2, IH with
+  D21 = 0: no LMI answer in 30 s; NN11, PAS, TG1: no verified reconstruction), while the regularised
+  route verifies in 0.2-7 s at a norm within 0.1% of, or below, the LMI optimum
+  (``benchmarks/bench_compleib.py``).
+* *Imaginary-axis zeros only* (e.g. integrators in the weights of a four-block problem): the LMIs get
+  ``1 - REGULARISED_SHARE`` of ``time_limit``; if they all fail, the regularised route gets the rest.
 """
 
 from __future__ import annotations
@@ -73,6 +90,12 @@ __all__ = ["HinfResult", "hinfsyn_lmi", "mixsyn"]
 # the gamma minimisation's R, S bound the conditioning's size SDP only when well inside the bound
 # (a solution at the bound says nothing about the smallest one): max eigenvalue <= _HINT_MAX * bound
 _HINT_MAX = 1e-2
+#: share of ``time_limit`` given to the regularised route of a singular problem (module docstring)
+REGULARISED_SHARE = 0.4
+#: share of ``time_limit`` left to the LMI attempts once the regularised route has verified
+LMI_SHARE_AFTER_REGULARISED = 0.5
+# a regular problem returns the Riccati controller when the LMI gamma exceeds this factor times its gamma
+_RICCATI_FACTOR = 1.1
 
 
 @dataclass(frozen=True)
@@ -368,8 +391,9 @@ def hinfsyn_lmi(
     verbose : bool
         Print one line per SDP solved.
     riccati_fallback : bool
-        On failure, or an LMI gamma > 1.1 x the Riccati gamma, return the verified Riccati controller
-        of a regular problem (module docstring).
+        Regular problem: on failure, or an LMI gamma > 1.1 x the Riccati gamma, return the verified
+        Glover-Doyle controller. Singular problem: try the regularised Riccati route first and return
+        the better verified result (module docstring). False: LMIs only.
 
     Returns
     -------
@@ -415,6 +439,20 @@ def hinfsyn_lmi(
     P0 = plant.with_d22_zero()
     log = ga.SolveLog()
     deadline = t_start + time_limit
+    # the Riccati routes (module docstring): "rank" singular problems (D12 / D21 rank-deficient) get
+    # the regularised route first; regular ones the Glover-Doyle solution, whose gamma tells which
+    # LMI plans are hopeless; imaginary-axis zeros alone keep a share of the budget for the
+    # regularised route after the LMIs
+    kind = _problem_kind(plant) if riccati_fallback else "lmi-only"
+    early = None
+    if kind == "rank-singular":
+        early = _alternative_route(plant, gamma_tol, REGULARISED_SHARE * time_limit)
+        if early is not None:
+            deadline = min(deadline, time.perf_counter() + LMI_SHARE_AFTER_REGULARISED * time_limit)
+    elif kind == "regular":
+        early = _alternative_route(plant, gamma_tol, time_limit)
+    elif kind == "axis-zeros":
+        deadline = t_start + (1.0 - REGULARISED_SHARE) * time_limit
     other = "SCS" if solver != "SCS" else "CLARABEL"
     plans = [
         dict(balance=True, lmi_balance=False, bound=bound, solver=solver),
@@ -440,10 +478,23 @@ def hinfsyn_lmi(
         bo = backoff * factor
         if 2 * bo > gamma_tol:
             continue
+        if kind == "regular" and early is not None and plans[index]["solver"] != solver:
+            # the second solver is a last resort for when nothing verified; the Riccati answer has
+            note = f"plan {index} ({plans[index]['solver']}) skipped: the Riccati controller is verified"
+            if note not in failures:
+                failures.append(note)
+            continue
         if index not in prepared:
             prepared[index] = _prepare(P0, plans, index, prepared, ctx)
         prep = prepared[index]
         if isinstance(prep, str):
+            continue
+        if kind == "regular" and early is not None and prep[3].gamma > _RICCATI_FACTOR * early.gamma:
+            # this plan's LMI optimum cannot beat the verified Riccati answer (stiff weights): next plan
+            note = (f"plan {index}: LMI optimum {prep[3].gamma:.6g} > {_RICCATI_FACTOR:g} x the Riccati "
+                    f"gamma {early.gamma:.6g}")
+            if note not in failures:
+                failures.append(note)
             continue
         n_trials += 1
         out = _reconstruct(plant, prep, plans[index], bo, gamma_tol, ctx)
@@ -451,6 +502,11 @@ def hinfsyn_lmi(
             failures.append(out)
             continue
         K, cl, gamma, cond, k, margin, poles, g1, g2, how = out
+        # a regular problem keeps the LMI answer unless the Riccati one is >10% better, a rank-singular
+        # one takes the better of the two (module docstring)
+        factor = _RICCATI_FACTOR if kind == "regular" else 1.0
+        if early is not None and gamma > factor * early.gamma:
+            return _finish_alternative(early, certify, failures, gamma)
         Ps, sc, pr, rs = prep[:4]
         T = sc.T
         Ti = np.linalg.inv(T)
@@ -473,17 +529,17 @@ def hinfsyn_lmi(
             "max_closed_loop_real_part": float(poles.real.max()) if poles.size else None,
         }
         diagnostics["route"] = "lmi"
-        res = HinfResult(
+        diagnostics["riccati_gamma"] = None if early is None else early.gamma
+        return HinfResult(
             K=K, gamma=gamma, gamma_lmi=max(rs.gamma, 0.0), closed_loop=cl, certificate=cert, order=k,
             R=T @ cond.R @ T.T, S=Ti.T @ cond.S @ Ti, plant=plant, diagnostics=diagnostics,
         )  # fmt: skip
-        alt = _riccati_route(plant, gamma_tol, certify, [], gamma) if riccati_fallback else None
-        return alt if alt is not None and gamma > 1.1 * alt.gamma else res
-    # only after a real LMI attempt: a budget too small to try anything stays a SolverError
-    tried = bool(log.entries)
-    alt = _riccati_route(plant, gamma_tol, certify, failures, None) if riccati_fallback and tried else None
-    if alt is not None:
-        return alt
+    if early is not None and (kind == "rank-singular" or log.entries):
+        return _finish_alternative(early, certify, failures, None)
+    if kind == "axis-zeros" and log.entries:
+        alt = _alternative_route(plant, gamma_tol, max(t_start + time_limit - time.perf_counter(), 1e-3))
+        if alt is not None:
+            return _finish_alternative(alt, certify, failures, None)
     retries = max(n_trials - 1, 0)
     all_infeasible = bool(prepared) and all(p == "infeasible" for p in prepared.values())
     statuses = "; ".join(failures)
@@ -500,18 +556,42 @@ def hinfsyn_lmi(
     )
 
 
-def _riccati_route(plant: GeneralizedPlant, gamma_tol: float, certify: bool, failures: list[str],
-                   lmi_gamma: float | None) -> HinfResult | None:
-    """The verified Glover-Doyle controller of a regular problem (Riccati fallback), else None."""
-    # lazy import: hinf_riccati imports HinfResult from this module
-    from .hinf_riccati import hinfsyn_riccati, regularity_defects
+def _problem_kind(plant: GeneralizedPlant) -> str:
+    """``"rank-singular"`` (D12 or D21 rank-deficient), ``"axis-zeros"`` (full rank, imaginary-axis
+    invariant zeros) or ``"regular"`` (:func:`synthesis.hinf_riccati.regularity_defects` is empty)."""
+    # lazy imports: hinf_riccati and hinf_regular import HinfResult from this module
+    from .hinf_regular import singular_defects
+    from .hinf_riccati import regularity_defects
 
-    if regularity_defects(plant):
-        return None
+    if any(singular_defects(plant)):
+        return "rank-singular"
+    return "axis-zeros" if regularity_defects(plant) else "regular"
+
+
+def _is_singular(plant: GeneralizedPlant) -> bool:
+    return _problem_kind(plant) != "regular"
+
+
+def _alternative_route(plant: GeneralizedPlant, gamma_tol: float, time_limit: float | None,
+                       ) -> HinfResult | None:
+    """The verified Riccati controller: Glover-Doyle for a regular problem, regularised for a singular one.
+
+    None when that route raises (no verified controller, budget exhausted); never an unverified result.
+    """
+    from .hinf_regular import hinfsyn_regularised
+    from .hinf_riccati import hinfsyn_riccati
+
     try:
-        res = hinfsyn_riccati(plant, gamma_tol=gamma_tol)
+        if _is_singular(plant):
+            return hinfsyn_regularised(plant, gamma_tol=gamma_tol, time_limit=max(time_limit or 30.0, 1e-3))
+        return hinfsyn_riccati(plant, gamma_tol=gamma_tol, time_limit=time_limit)
     except SynthesisError:
         return None
+
+
+def _finish_alternative(res: HinfResult, certify: bool, failures: list[str], lmi_gamma: float | None,
+                        ) -> HinfResult:
+    """The Riccati-route result with its certificate and what the LMI route gave in the diagnostics."""
     cert, note = _certificate(res.closed_loop, res.gamma) if certify else (None, "not requested")
     diagnostics = {**res.diagnostics, "lmi_failures": list(failures), "lmi_gamma": lmi_gamma,
                    "certificate": note}

@@ -22,6 +22,7 @@ from synthesis.plant import GeneralizedPlant, lft
 
 PLANTS = json.loads((COMPLEIB / "plants.json").read_text())
 REFERENCE = json.loads((COMPLEIB / "sb10ad_reference.json").read_text())
+LMI_REFERENCE = json.loads((COMPLEIB / "lmi_reference.json").read_text())
 
 
 def _plant(name: str) -> GeneralizedPlant:
@@ -52,3 +53,22 @@ def test_compleib_plant_verified(name):
 def test_compleib_ac1_rank_deficient_d12():
     P = _plant("AC1")
     assert np.linalg.matrix_rank(P.D12) < P.nu  # SB10AD's assumption A2 fails; the LMIs need none
+
+
+def test_singular_plant_where_the_lmis_fail_takes_the_regularised_route():
+    # TG1 (n = 10, D21 = 0; SB10AD gave no answer within 8-20 s): the LMI route alone found no verified
+    # controller in 30 s (benchmark of 2026-12-13); hinfsyn_lmi tries the regularised Riccati route
+    # first for rank-singular plants and returns it, verified on the original plant. Reference: the LMI
+    # optimum of a long gamma minimisation alone (data/compleib/lmi_reference.json, 3.46522)
+    P = _plant("TG1")
+    assert np.linalg.matrix_rank(P.D21) < P.ny
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", UserWarning)
+        res = hinfsyn_lmi(P, time_limit=10, certify=False)
+    assert res.diagnostics["route"] == "riccati-regularised"
+    assert res.diagnostics["eps"] > 0
+    cl = lft(P, res.K)
+    assert np.all(cl.poles().real < 0)
+    norm = hinfnorm(cl).value
+    assert norm == pytest.approx(res.gamma, rel=1e-6)
+    assert norm <= LMI_REFERENCE["TG1"]["gamma"] * 1.02

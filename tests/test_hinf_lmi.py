@@ -80,10 +80,15 @@ def test_sp_example_2_11_stiff_weight():
     # synthesis.hinf_riccati) gives the verified controller. SB10AD's 2.2083: its own controller is
     # stable (G-K loop poles max Re -0.1 by control.feedback); lft + eig of that 9-state closed loop
     # shows a spurious +1.42 from the controller pole at -8.6e7.
-    res = mixsyn(G_SP, W1_STIFF, 1, time_limit=5)
+    res = mixsyn(G_SP, W1_STIFF, 1, time_limit=30)
     _check_verified(res)
     assert res.diagnostics["route"] == "riccati"
     assert res.gamma == pytest.approx(2.2083, rel=5e-3)
+    # the Riccati gamma is computed first: plans whose LMI optimum exceeds 1.1 x it are skipped, so
+    # no controller reconstruction is attempted on them (no "controller" SDP, no verification failure)
+    skipped = [f for f in res.diagnostics["lmi_failures"] if "> 1.1 x the Riccati gamma" in f]
+    assert skipped
+    assert not any(e["stage"].startswith("controller") for e in res.diagnostics.get("attempts", []))
 
 
 def test_python_control_robust_test_plant_gamma_zero():
