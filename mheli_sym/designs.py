@@ -280,6 +280,11 @@ def _certificate_below_one(system: control.StateSpace, criterion: str) -> tuple[
     1. ``"direct"``: :func:`mheli_sym.designs_cert.lifted_certificate` -- ``X`` of the minimal part lifted
        to ``system``'s own realisation; the certificate stores ``system``'s ``A, B, C, D`` and alone
        PROVES ``||system||_inf < 1`` (``delta = 0``).
+       If that ``X`` misses the verification margin in the caller's coordinates, the same construction
+       is stored in Kalman coordinates (``bounded_real_certificate(..., method="kalman")``: ``X_b`` with
+       the transform ``S, W``, :mod:`synthesis.certify_coords`, verified in exact arithmetic); still a
+       direct proof for ``system``'s ``A, B, C, D`` (``info["coordinates"] == "kalman"``). This is the
+       route of the DOB loops of eqs. (18)/(20).
     2. ``"minimal"``: the weighted closed loops mix rotor-speed states (B entries ~1e5), slow weight poles
        (1e-4 rad/s) and uncontrollable rotor modes, and the lifted ``X`` usually misses the verification
        margin on the raw data by ~1e-11. Then the orthogonal Kalman decomposition
@@ -309,6 +314,18 @@ def _certificate_below_one(system: control.StateSpace, criterion: str) -> tuple[
         return cert, info
     except SynthesisError as exc:
         errors.append(f"direct (lifted X): {exc}")
+    try:
+        # the same construction stored in Kalman coordinates (x = W z, X = S' X_b S): proves the LMI for
+        # G's own (A, B, C, D) by a congruence, verified in exact arithmetic (synthesis.certify_coords)
+        cert = bounded_real_certificate(system, 1.0, method="kalman", fallback=False,
+                                        metadata={"criterion": criterion, "claim": direct_claim})
+        info.update({"proof": "direct", "coordinates": "kalman", "certified_order": n, "delta": 0.0,
+                     "gamma": 1.0, "kalman_sizes": list(cert.metadata.get("kalman_sizes", [])),
+                     "proven": direct_claim + " (X_b in Kalman coordinates, transform S, W stored)",
+                     "computed": "nothing (the certificate stores G itself)"})
+        return cert, info
+    except SynthesisError as exc:
+        errors.append(f"direct (Kalman coordinates): {exc}")
     if n > 1:
         try:
             mr = minimal_realization(system, rtol=1e-9)

@@ -22,6 +22,7 @@ from typing import Any
 
 import numpy as np
 
+from .certify_coords import exact_transformed_lmi, transformed_data
 from .errors import InfeasibleError, SolverError, SynthesisError
 from .lmi import (
     LMI_KINDS,
@@ -48,6 +49,8 @@ AUTO_SDP_MAX_STATES = 24
 
 FORMAT = "synthesis.certificate"
 VERSION = 1
+#: version of certificates that carry a coordinate change ``transform: {S, W}``
+VERSION_TRANSFORMED = 2
 _EPS = np.finfo(float).eps
 
 
@@ -141,6 +144,11 @@ class Certificate:
         The H-infinity norm computed at issuance (``nan`` when not computed).
     metadata : dict
         Free JSON-compatible data (e.g. which criterion, eq. (18) or (20), is certified).
+    S, W : numpy.ndarray of shape (n, n), or None
+        Optional coordinate change ``x = W z`` (``S ~ W^-1``, neither assumed exact). When present, ``X``
+        is the decision matrix ``X_b`` of the ``z`` coordinates: the certificate proves the LMI for the
+        stored ``(A, B, C, D)`` with ``X_original = S' X_b S`` through the congruence ``diag(W, I, I)``
+        (:mod:`synthesis.certify_coords`), and :meth:`lmi` returns that congruence-transformed matrix.
     """
 
     kind: str
@@ -159,11 +167,57 @@ class Certificate:
     scaling: tuple[float, ...] = ()
     norm: float = math.nan
     metadata: dict[str, Any] = field(default_factory=dict)
+    S: np.ndarray | None = None
+    W: np.ndarray | None = None
 
     # ---------------------------------------------------------------------------------------------
+    @property
+    def transformed(self) -> bool:
+        """True when the certificate carries a coordinate change ``S, W``."""
+        return self.S is not None and self.W is not None
+
+    @property
+    def X_original(self) -> np.ndarray:
+        """``X`` in the caller's coordinates (``S' X_b S`` for a transformed certificate; informative only)."""
+        if not self.transformed:
+            return np.asarray(self.X, dtype=float)
+        return self.S.T @ self.X @ self.S
+
     def lmi(self) -> np.ndarray:
-        """The LMI matrix re-assembled in numpy from the stored data."""
+        """The LMI matrix re-assembled in numpy from the stored data (congruence-transformed if ``S, W``)."""
+        if self.transformed:
+            return exact_transformed_lmi(self.kind, self.A, self.B, self.C, self.D, self.S, self.W, self.X,
+                                         self.gamma)[0].astype(float)
         return lmi_matrix(self.kind, self.A, self.B, self.C, self.D, self.X, self.gamma)
+
+    def _transformed_margins(self) -> tuple[float, float, float, float, float, float]:
+        """:meth:`_margins` of a transformed certificate: ``N`` and ``P' X_b P`` assembled exactly.
+
+        :func:`synthesis.certify_coords.exact_transformed_lmi` forms the congruence-transformed LMI in
+        integer arithmetic (no rounding of ``S W``, ``S A W``, ...); ``E`` bounds only its final
+        rounding to long double. The remaining terms are those of :meth:`_margins`.
+        """
+        N_ld, E, Xt_ld, Ex = exact_transformed_lmi(self.kind, self.A, self.B, self.C, self.D, self.S, self.W,
+                                                   self.X, self.gamma)
+        M = N_ld.astype(float)
+        raw_lmi = float(np.linalg.eigvalsh(-M)[0])
+        d = _jacobi(M)
+        Ms = (N_ld * d[:, None] * d[None, :]).astype(float)
+        Es = E * d[:, None] * d[None, :]
+        dim = M.shape[0]
+        err = float(np.linalg.norm(Es, 2) + _EPS * np.linalg.norm(Ms, "fro")
+                    + 4 * dim * _EPS * np.linalg.norm(Ms, 2))
+        scaled_lmi = float(np.linalg.eigvalsh(-Ms)[0])
+        n = self.X.shape[0]
+        if n == 0:
+            return raw_lmi, math.inf, scaled_lmi, math.inf, err, 0.0
+        Xt = Xt_ld.astype(float)
+        raw_x = float(np.linalg.eigvalsh(Xt)[0])
+        dx = _jacobi(Xt)
+        Xss = (Xt_ld * dx[:, None] * dx[None, :]).astype(float)
+        err_x = float(np.linalg.norm(Ex * dx[:, None] * dx[None, :], 2) + _EPS * np.linalg.norm(Xss, "fro")
+                      + 4 * (n + 1) * _EPS * np.linalg.norm(Xss, 2))
+        return raw_lmi, raw_x, scaled_lmi, float(np.linalg.eigvalsh(Xss)[0]), err, err_x
 
     def _margins(self) -> tuple[float, float, float, float, float, float]:
         """Raw and scaled margins of the LMI and of X, and the error bounds of the scaled ones.
@@ -173,6 +227,8 @@ class Certificate:
         bound (:func:`synthesis.lmi.lmi_error_bound` with the long-double epsilon), the rounding to
         double and the backward error of the symmetric eigensolver.
         """
+        if self.transformed:
+            return self._transformed_margins()
         eps_ld = float(np.finfo(np.longdouble).eps)
         M_ld = lmi_matrix(self.kind, self.A, self.B, self.C, self.D, self.X, self.gamma, dtype=np.longdouble)
         M = M_ld.astype(float)
@@ -220,6 +276,17 @@ class Certificate:
             reasons.append(f"gamma = {self.gamma} is not a positive finite number")
         if self.kind.endswith("_discrete") != (self.dt > 0):
             reasons.append(f"kind {self.kind!r} does not match the sample time dt = {self.dt}")
+        if (self.S is None) != (self.W is None):
+            reasons.append("a coordinate change needs both S and W (one of them is missing)")
+        if self.transformed:
+            n = np.asarray(self.A).shape[0]
+            for name in ("S", "W"):
+                M = np.asarray(getattr(self, name), dtype=float)
+                if M.shape != (n, n) or not np.all(np.isfinite(M)):
+                    reasons.append(f"transform {name} must be a finite ({n}, {n}) matrix, got shape {M.shape}")
+        if reasons and (self.S is not None or self.W is not None):
+            nan = math.nan
+            return VerificationResult(False, tuple(reasons), nan, nan, nan, nan, nan, self.gamma, self.kind)
         X = np.asarray(self.X, dtype=float)
         if X.size and not np.allclose(X, X.T, rtol=0, atol=1e-12 * max(1.0, float(np.abs(X).max()))):
             reasons.append("X is not symmetric")
@@ -252,9 +319,9 @@ class Certificate:
             return None if v is None or not math.isfinite(v) else float(v)
 
         n, m, p = self.A.shape[0], self.B.shape[1], self.C.shape[0]
-        return {
+        d = {
             "format": FORMAT,
-            "version": VERSION,
+            "version": VERSION_TRANSFORMED if self.transformed else VERSION,
             "kind": self.kind,
             "dimensions": {"n": n, "m": m, "p": p},
             "gamma": float(self.gamma),
@@ -271,6 +338,10 @@ class Certificate:
             "norm": num(self.norm),
             "metadata": dict(self.metadata),
         }
+        if self.transformed:
+            d["transform"] = {"S": np.asarray(self.S, dtype=float).tolist(),
+                              "W": np.asarray(self.W, dtype=float).tolist()}
+        return d
 
     def to_json(self, *, indent: int | None = 1) -> str:
         """JSON text with a ``digest`` (SHA-256 of the canonical content) for tamper detection."""
@@ -285,8 +356,9 @@ class Certificate:
             raise SynthesisError(f"certificate must be a JSON object, got {type(d).__name__}")
         if d.get("format") != FORMAT:
             raise SynthesisError(f"certificate key 'format' must be {FORMAT!r}, got {d.get('format')!r}")
-        if d.get("version") != VERSION:
-            raise SynthesisError(f"certificate key 'version' must be {VERSION}, got {d.get('version')!r}")
+        if d.get("version") not in (VERSION, VERSION_TRANSFORMED):
+            raise SynthesisError(f"certificate key 'version' must be {VERSION} or {VERSION_TRANSFORMED}, "
+                                 f"got {d.get('version')!r}")
         required = ("kind", "dimensions", "gamma", "dt", "A", "B", "C", "D", "X", "solver")
         missing = [k for k in required if k not in d]
         if missing:
@@ -312,6 +384,15 @@ class Certificate:
         meta = d.get("metadata", {})
         if not isinstance(meta, dict):
             raise SynthesisError("certificate key 'metadata' must be an object")
+        S = W = None
+        if d["version"] == VERSION_TRANSFORMED:
+            tr = d.get("transform")
+            if not isinstance(tr, dict) or "S" not in tr or "W" not in tr:
+                raise SynthesisError(f"certificate version {VERSION_TRANSFORMED} needs key 'transform' with "
+                                     "matrices 'S' and 'W'")
+            S, W = _as_matrix(tr["S"], "transform.S", (n, n)), _as_matrix(tr["W"], "transform.W", (n, n))
+        elif "transform" in d:
+            raise SynthesisError(f"certificate key 'transform' needs version {VERSION_TRANSFORMED}, got {VERSION}")
         return cls(
             kind=str(d["kind"]),
             A=_as_matrix(d["A"], "A", (n, n)),
@@ -329,6 +410,8 @@ class Certificate:
             scaling=tuple(float(v) for v in d.get("scaling", ())),
             norm=num("norm"),
             metadata=meta,
+            S=S,
+            W=W,
         )
 
     @classmethod
@@ -453,8 +536,8 @@ def bounded_real_certificate(
     """
     if form not in ("bounded_real", "kyp"):
         raise SynthesisError(f"form must be 'bounded_real' or 'kyp', got {form!r}")
-    if method not in ("auto", "sdp", "riccati"):
-        raise SynthesisError(f"method must be 'auto', 'sdp' or 'riccati', got {method!r}")
+    if method not in ("auto", "sdp", "riccati", "kalman"):
+        raise SynthesisError(f"method must be 'auto', 'sdp', 'riccati' or 'kalman', got {method!r}")
     try:
         gamma = float(gamma)
     except (TypeError, ValueError) as exc:
@@ -494,6 +577,14 @@ def bounded_real_certificate(
         t = t * np.exp2(np.round(0.5 * np.log2(nb / nc)))
     what = f"{form} LMI at gamma = {gamma:.6g} (||sys||_inf = {nr.value:.6g})"
     primary = method if method != "auto" else ("sdp" if n <= AUTO_SDP_MAX_STATES else "riccati")
+    if primary == "kalman":
+        cert = _kalman_certificate(kind, A, B, C, D, gamma, dt, nr.value, meta, margin, solver, solver_options)
+        if cert is not None:
+            return cert
+        if not fallback:
+            raise SolverError(f"{what}: no Kalman-coordinate certificate passed the numpy verification",
+                              status="kalman")
+        primary = "riccati"
     if primary == "sdp":
         try:
             return _sdp_certificate(kind, A, B, C, D, gamma, dt, t, nr.value, meta, margin, what,
@@ -520,12 +611,92 @@ def bounded_real_certificate(
                                         solver, solver_options)
             except (SolverError, InfeasibleError) as exc:
                 first_error = exc
+    if fallback:
+        cert = _kalman_certificate(kind, A, B, C, D, gamma, dt, nr.value, meta, margin, solver, solver_options)
+        if cert is not None:
+            return cert
     raise SolverError(
-        f"{first_error}; neither the SDP nor the strict Riccati construction of X passed the numpy "
-        "verification (at this gap the LMI margin is below the floating-point error bound of its "
-        f"assembly): certify a slightly larger gamma, e.g. {gamma * (1 + 1e-4):.10g}",
+        f"{first_error}; neither the SDP, the strict Riccati construction of X nor the Kalman-coordinate "
+        "certificate passed the numpy verification (at this gap the LMI margin is below the "
+        f"floating-point error bound of its assembly): certify a slightly larger gamma, e.g. "
+        f"{gamma * (1 + 1e-4):.10g}",
         status=getattr(first_error, "status", None) or "failed",
     ) from first_error
+
+
+def _kalman_certificate(kind, A, B, C, D, gamma, dt, norm, meta, margin, solver="CLARABEL",
+                        solver_options=None):
+    """Transformed certificate in Kalman coordinates (:mod:`synthesis.certify_coords`), else None.
+
+    ``X_m`` of the minimal block (strict Riccati at margins ``10 margin`` and ``margin``, then the SDP)
+    lifted block-diagonally (:func:`synthesis.certify_coords.lift_minimal_x`); the certificate stores the
+    caller's ``(A, B, C, D)``, the transform ``S, W`` and ``X_b``, and is verified exactly
+    (:func:`synthesis.certify_coords.exact_transformed_lmi`). Candidates are screened first by the
+    float descriptor LMI (speed only: the screen never accepts a certificate). Continuous bounded-real
+    form only.
+    """
+    import control
+
+    from .certify_coords import kalman_coordinates, lift_minimal_x
+
+    if kind != "bounded_real" or A.shape[0] == 0:
+        return None
+    try:
+        S, W, sizes = kalman_coordinates(A, B, C)
+    except (SynthesisError, np.linalg.LinAlgError, ValueError):
+        return None
+    P, Ah, Bh, Ch = transformed_data(A, B, C, S, W)
+    nm = sizes[0]
+
+    def inner_solutions():
+        if nm == 0:
+            yield np.zeros((0, 0)), "static"
+            return
+        Gm = control.ss(Ah[:nm, :nm], Bh[:nm], Ch[:, :nm], D)
+        tries = [("riccati", 10.0 * margin), ("riccati", margin)]
+        if nm <= AUTO_SDP_MAX_STATES:
+            tries.append(("sdp", margin))
+        for meth, mg in tries:
+            try:
+                inner = bounded_real_certificate(Gm, gamma, margin=mg, method=meth, fallback=False,
+                                                 solver=solver, **(solver_options or {}))
+            except SynthesisError:  # InfeasibleError / SolverError derive from it
+                continue
+            yield inner.X, f"{meth}: {inner.status}"
+
+    seen: list[np.ndarray] = []
+    try:
+        for inner_x, inner_status in inner_solutions():
+            if any(x.shape == inner_x.shape and np.array_equal(x, inner_x) for x in seen):
+                continue
+            seen.append(inner_x)
+            for Xb in lift_minimal_x(Ah, Bh, Ch, D, gamma, inner_x, sizes):
+                if _descriptor_screen(P, Ah, Bh, Ch, D, Xb, gamma) <= 0.5 * margin:
+                    continue
+                cert = Certificate(kind, A, B, C, D, gamma, Xb, dt, "kalman", f"lifted from {inner_status}", 0,
+                                   norm=norm, metadata={**meta, "kalman_sizes": list(sizes)}, S=S, W=W)
+                raw_lmi, raw_x, *_ = cert._margins()
+                cert = _replace_margins(cert, raw_lmi, raw_x)
+                if cert.verify(tol=margin).passed:
+                    return cert
+    except (SynthesisError, np.linalg.LinAlgError, ValueError):
+        return None
+    return None
+
+
+def _descriptor_screen(P, Ah, Bh, Ch, D, Xb, gamma) -> float:
+    """Float estimate of the scaled margin of the transformed LMI (candidate screening only)."""
+    X = 0.5 * (Xb + Xb.T)
+    m, p = Bh.shape[1], Ch.shape[0]
+    T1 = P.T @ X @ Ah
+    M12 = P.T @ X @ Bh
+    N = np.block([[T1 + T1.T, M12, Ch.T], [M12.T, -gamma * np.eye(m), D.T], [Ch, D, -gamma * np.eye(p)]])
+    d = _jacobi(N)
+    with np.errstate(all="ignore"):
+        Ns = N * d[:, None] * d[None, :]
+        if not np.all(np.isfinite(Ns)):
+            return -math.inf
+        return float(np.linalg.eigvalsh(-0.5 * (Ns + Ns.T))[0])
 
 
 def _sdp_certificate(kind, A, B, C, D, gamma, dt, t, norm, meta, margin, what, solver, solver_options):
