@@ -40,12 +40,14 @@ __all__ = [
     "VerificationResult",
     "bounded_real_certificate",
     "certify_hinf",
+    "certify_upper_bound",
     "verify_json",
     "lmi_error_bound",
 ]
 
 #: ``method="auto"`` of :func:`bounded_real_certificate` solves the SDP up to this many states
 AUTO_SDP_MAX_STATES = 24
+_METHODS = ("auto", "sdp", "riccati", "kalman", "balanced")
 
 FORMAT = "synthesis.certificate"
 VERSION = 1
@@ -508,15 +510,19 @@ def bounded_real_certificate(
         cvxpy solver (Clarabel by default).
     metadata : dict, optional
         Stored in the certificate.
-    method : {"auto", "sdp", "riccati"}
+    method : {"auto", "sdp", "riccati", "kalman", "balanced"}
         How ``X`` is found: ``"sdp"`` solves the LMI with cvxpy/Clarabel (most central solution);
         ``"riccati"`` takes the stabilising solution of the strict bounded-real Riccati equation
         (:func:`synthesis.lmi.brl_riccati_candidates`, O(n^3), no SDP); ``"auto"`` uses the SDP up to
         :data:`AUTO_SDP_MAX_STATES` states and the Riccati construction above (the SDP costs ~1 s at
-        20 states and ~15 s at 40 with Clarabel). Either way the certificate is verified in numpy.
+        20 states and ~15 s at 40 with Clarabel). ``"kalman"`` and ``"balanced"`` return a
+        TRANSFORMED certificate (``S, W`` and ``X_b`` of the coordinates ``x = W z``, still for the
+        caller's ``(A, B, C, D)``; :mod:`synthesis.certify_coords`): ``X`` of the minimal part lifted
+        in orthogonal Kalman coordinates (non-minimal, badly scaled loops), or ``X_b`` of the
+        square-root balanced realisation (stiff loops). Either way the certificate is verified in numpy.
     fallback : bool
         If the chosen method fails or its X does not verify (typical for gamma within ~1e-5 of the
-        norm), try the other one.
+        norm), try the others (SDP / Riccati, then Kalman and balanced coordinates).
     **solver_options
         Passed to :func:`synthesis.lmi.solve_sdp`.
 
@@ -536,8 +542,8 @@ def bounded_real_certificate(
     """
     if form not in ("bounded_real", "kyp"):
         raise SynthesisError(f"form must be 'bounded_real' or 'kyp', got {form!r}")
-    if method not in ("auto", "sdp", "riccati", "kalman"):
-        raise SynthesisError(f"method must be 'auto', 'sdp', 'riccati' or 'kalman', got {method!r}")
+    if method not in _METHODS:
+        raise SynthesisError(f"method must be one of {', '.join(map(repr, _METHODS))}, got {method!r}")
     try:
         gamma = float(gamma)
     except (TypeError, ValueError) as exc:
@@ -577,13 +583,14 @@ def bounded_real_certificate(
         t = t * np.exp2(np.round(0.5 * np.log2(nb / nc)))
     what = f"{form} LMI at gamma = {gamma:.6g} (||sys||_inf = {nr.value:.6g})"
     primary = method if method != "auto" else ("sdp" if n <= AUTO_SDP_MAX_STATES else "riccati")
-    if primary == "kalman":
-        cert = _kalman_certificate(kind, A, B, C, D, gamma, dt, nr.value, meta, margin, solver, solver_options)
+    if primary in ("kalman", "balanced"):
+        make = _kalman_certificate if primary == "kalman" else _balanced_certificate
+        cert = make(kind, A, B, C, D, gamma, dt, nr.value, meta, margin, solver, solver_options)
         if cert is not None:
             return cert
         if not fallback:
-            raise SolverError(f"{what}: no Kalman-coordinate certificate passed the numpy verification",
-                              status="kalman")
+            raise SolverError(f"{what}: no {primary}-coordinate certificate passed the numpy verification",
+                              status=primary)
         primary = "riccati"
     if primary == "sdp":
         try:
@@ -612,12 +619,16 @@ def bounded_real_certificate(
             except (SolverError, InfeasibleError) as exc:
                 first_error = exc
     if fallback:
-        cert = _kalman_certificate(kind, A, B, C, D, gamma, dt, nr.value, meta, margin, solver, solver_options)
-        if cert is not None:
-            return cert
+        tried = {"kalman": _kalman_certificate, "balanced": _balanced_certificate}.get(method)
+        for make in (_kalman_certificate, _balanced_certificate):
+            if make is tried:
+                continue  # already tried as the primary method
+            cert = make(kind, A, B, C, D, gamma, dt, nr.value, meta, margin, solver, solver_options)
+            if cert is not None:
+                return cert
     raise SolverError(
-        f"{first_error}; neither the SDP, the strict Riccati construction of X nor the Kalman-coordinate "
-        "certificate passed the numpy verification (at this gap the LMI margin is below the "
+        f"{first_error}; neither the SDP, the strict Riccati construction of X nor the Kalman- or "
+        "balanced-coordinate certificates passed the numpy verification (at this gap the LMI margin is below the "
         f"floating-point error bound of its assembly): certify a slightly larger gamma, e.g. "
         f"{gamma * (1 + 1e-4):.10g}",
         status=getattr(first_error, "status", None) or "failed",
@@ -684,19 +695,77 @@ def _kalman_certificate(kind, A, B, C, D, gamma, dt, norm, meta, margin, solver=
     return None
 
 
-def _descriptor_screen(P, Ah, Bh, Ch, D, Xb, gamma) -> float:
-    """Float estimate of the scaled margin of the transformed LMI (candidate screening only)."""
+def _descriptor_screen(P, Ah, Bh, Ch, D, Xb, gamma, kind: str = "bounded_real") -> float:
+    """Float estimate of the scaled margin of the transformed LMI (candidate screening only, never proof)."""
     X = 0.5 * (Xb + Xb.T)
     m, p = Bh.shape[1], Ch.shape[0]
-    T1 = P.T @ X @ Ah
-    M12 = P.T @ X @ Bh
-    N = np.block([[T1 + T1.T, M12, Ch.T], [M12.T, -gamma * np.eye(m), D.T], [Ch, D, -gamma * np.eye(p)]])
-    d = _jacobi(N)
     with np.errstate(all="ignore"):
-        Ns = N * d[:, None] * d[None, :]
-        if not np.all(np.isfinite(Ns)):
+        if kind.endswith("_discrete"):
+            N11, N12, N22 = Ah.T @ X @ Ah - P.T @ X @ P, Ah.T @ X @ Bh, Bh.T @ X @ Bh
+        else:
+            T1 = P.T @ X @ Ah
+            N11, N12, N22 = T1 + T1.T, P.T @ X @ Bh, np.zeros((m, m))
+        if kind.startswith("kyp"):
+            N = np.block([[N11 + Ch.T @ Ch, N12 + Ch.T @ D],
+                          [(N12 + Ch.T @ D).T, N22 + D.T @ D - gamma**2 * np.eye(m)]])
+        else:
+            N = np.block([[N11, N12, Ch.T], [N12.T, N22 - gamma * np.eye(m), D.T], [Ch, D, -gamma * np.eye(p)]])
+        if not np.all(np.isfinite(N)):
             return -math.inf
+        d = _jacobi(N)
+        Ns = N * d[:, None] * d[None, :]
         return float(np.linalg.eigvalsh(-0.5 * (Ns + Ns.T))[0])
+
+
+def _balanced_certificate(kind, A, B, C, D, gamma, dt, norm, meta, margin, solver="CLARABEL",
+                          solver_options=None):
+    """Transformed certificate in balanced coordinates (:func:`synthesis.certify_coords.balanced_coordinates`).
+
+    For stiff, nearly non-minimal realisations (the closed loops of mixed-sensitivity designs with
+    slow weight poles and fast controller poles): ``X_b`` from the strict Riccati equation of the
+    balanced system (:func:`synthesis.lmi.brl_riccati_candidates`) and, up to
+    :data:`AUTO_SDP_MAX_STATES` states, the most central SDP solution; every candidate is screened in
+    floats and then verified exactly (:func:`synthesis.certify_coords.exact_transformed_lmi`). None if
+    no candidate verifies.
+    """
+    from .certify_coords import balanced_coordinates
+
+    n = A.shape[0]
+    if n == 0:
+        return None
+    try:
+        S, W, hsv = balanced_coordinates(A, B, C, discrete=dt > 0)
+    except (SynthesisError, np.linalg.LinAlgError, ValueError):
+        return None
+    P, Ah, Bh, Ch = transformed_data(A, B, C, S, W)
+    ones = np.ones(n)
+
+    def candidates():
+        try:
+            for eps, X in brl_riccati_candidates(kind, Ah, Bh, Ch, D, gamma, ones, norm):
+                yield X, f"riccati eps={eps:.3g}"
+        except (SynthesisError, np.linalg.LinAlgError, ValueError):
+            pass
+        if n <= AUTO_SDP_MAX_STATES:
+            try:
+                X, sol, _ = brl_central_solution(kind, Ah, Bh, Ch, D, gamma, ones, solver=solver,
+                                                 what="balanced coordinates", **(solver_options or {}))
+                yield X, f"sdp {sol.status}"
+            except SynthesisError:
+                pass
+
+    for Xb, status in candidates():
+        if _descriptor_screen(P, Ah, Bh, Ch, D, Xb, gamma, kind) <= 0.5 * margin:
+            continue
+        cert = Certificate(kind, A, B, C, D, gamma, Xb, dt, "balanced", status, 0, norm=norm,
+                           metadata={**meta, "coordinates": "balanced",
+                                     "hankel_singular_values": [float(v) for v in hsv]},
+                           S=S, W=W)
+        raw_lmi, raw_x, *_ = cert._margins()
+        cert = _replace_margins(cert, raw_lmi, raw_x)
+        if cert.verify(tol=margin).passed:
+            return cert
+    return None
 
 
 def _sdp_certificate(kind, A, B, C, D, gamma, dt, t, norm, meta, margin, what, solver, solver_options):
@@ -798,3 +867,61 @@ def certify_hinf(
     if gamma == 0.0:
         gamma = float(rel_margin)
     return bounded_real_certificate(sys, gamma, form=form, **options)
+
+
+def certify_upper_bound(
+    sys: Any,
+    gamma: float,
+    *,
+    backoffs: tuple[float, ...] = (0.0, 1e-5, 1e-4, 1e-3, 1e-2),
+    metadata: dict[str, Any] | None = None,
+    **options: Any,
+) -> Certificate:
+    """Certify the smallest bound ``gamma (1 + b)``, ``b`` in ``backoffs``, that a certificate verifies for.
+
+    For closed loops whose norm is only known to ~1e-6 (stiff mixed-sensitivity designs: there
+    :func:`synthesis.norms.hinfnorm` itself may be low by a few 1e-6, see tests/test_certify_coords.py)
+    a certificate at ``gamma (1 + 1e-6)`` may be impossible, because the claim is false or because its
+    LMI margin is below the rounding of its assembly. The returned certificate's ``gamma`` is the bound
+    it PROVES; ``metadata["requested_gamma"]`` and ``metadata["backoff"]`` record what was asked.
+
+    Parameters
+    ----------
+    sys : control.StateSpace or control.TransferFunction
+    gamma : float
+        Requested bound (> 0).
+    backoffs : tuple of float
+        Non-negative relative back-offs, tried in increasing order.
+    metadata : dict, optional
+        Stored in the certificate (with ``requested_gamma`` and ``backoff`` added).
+    **options
+        Passed to :func:`bounded_real_certificate`.
+
+    Returns
+    -------
+    Certificate
+
+    Raises
+    ------
+    SolverError
+        If no back-off gives a verified certificate (the message lists each attempt).
+    """
+    try:
+        gamma = float(gamma)
+    except (TypeError, ValueError) as exc:
+        raise SynthesisError(f"gamma must be a positive number, got {gamma!r}") from exc
+    if not (math.isfinite(gamma) and gamma > 0):
+        raise SynthesisError(f"gamma must be a positive finite number, got {gamma}")
+    steps = sorted(float(b) for b in backoffs)
+    if not steps or steps[0] < 0 or not all(math.isfinite(b) for b in steps):
+        raise SynthesisError(f"backoffs must be non-empty, finite and >= 0, got {backoffs!r}")
+    base = dict(metadata or {})
+    errors = []
+    for b in steps:
+        g = gamma * (1.0 + b)
+        try:
+            return bounded_real_certificate(sys, g, metadata={**base, "requested_gamma": gamma, "backoff": b},
+                                            **options)
+        except (InfeasibleError, SolverError) as exc:
+            errors.append(f"gamma*(1+{b:g}) = {g:.10g}: {exc}")
+    raise SolverError("no back-off of gamma could be certified: " + " | ".join(errors), status="failed")

@@ -49,8 +49,8 @@ import scipy.linalg as sla
 
 from .errors import SynthesisError
 
-__all__ = ["transformed_data", "exact_transformed_lmi", "kalman_coordinates", "lift_minimal_x",
-           "KALMAN_RTOL"]
+__all__ = ["transformed_data", "exact_transformed_lmi", "kalman_coordinates", "balanced_coordinates",
+           "lift_minimal_x", "KALMAN_RTOL"]
 
 #: relative rank tolerance of the Kalman (staircase) decomposition
 KALMAN_RTOL = 1e-9
@@ -149,6 +149,48 @@ def kalman_coordinates(A, B, C, rtol: float = KALMAN_RTOL):
     W = t[:, None] * U
     S = U.T / t[None, :]
     return S, W, (qo.shape[1], nc, n)
+
+
+def balanced_coordinates(A, B, C, *, discrete: bool = False, floor: float = 1e-24):
+    """Square-root balanced coordinates ``x = W z`` of the diagonally scaled system, ``S = W^-1`` (computed).
+
+    Gramians ``W_c``, ``W_o`` of the power-of-two scaled system (:func:`state_scaling`), symmetric square
+    roots ``L_c``, ``L_o`` (eigenvalues floored at ``floor * max``: stiff systems give slightly indefinite
+    computed Gramians), SVD ``L_o' L_c = U Sigma V'`` and ``W = T L_c V Sigma^-1/2`` (K. Zhou, J. C. Doyle
+    and K. Glover, *Robust and Optimal Control*, 1996, section 7.1; the square-root form of M. S. Tombs
+    and I. Postlethwaite, 1987). In ``z`` both Gramians are (nearly) ``Sigma``: the stiff modes of the
+    caller's realisation no longer set the scale of ``X``. ``S`` is ``numpy.linalg.inv(W)``: the
+    certificate never relies on its accuracy.
+
+    Returns
+    -------
+    S, W : numpy.ndarray, shape (n, n)
+    hsv : numpy.ndarray
+        The Hankel singular values ``diag(Sigma)`` as computed.
+    """
+    A, B, C = (np.asarray(v, dtype=float) for v in (A, B, C))
+    t = state_scaling(A, B, C)
+    As, Bs, Cs = A * t[None, :] / t[:, None], B / t[:, None], C * t[None, :]
+    lyap = sla.solve_discrete_lyapunov if discrete else sla.solve_continuous_lyapunov
+    if discrete:
+        Wc, Wo = lyap(As, Bs @ Bs.T), lyap(As.T, Cs.T @ Cs)
+    else:
+        Wc, Wo = lyap(As, -Bs @ Bs.T), lyap(As.T, -Cs.T @ Cs)
+
+    def root(M: np.ndarray) -> np.ndarray:
+        w, V = np.linalg.eigh(0.5 * (M + M.T))
+        top = max(float(w.max()), 1e-300) if w.size else 1.0
+        return V * np.sqrt(np.maximum(w, floor * top))[None, :]
+
+    Lc, Lo = root(Wc), root(Wo)
+    _, sig, Vt = np.linalg.svd(Lo.T @ Lc)
+    if not np.all(np.isfinite(sig)) or sig.size and sig[-1] <= 0:
+        raise SynthesisError("balanced coordinates: singular Gramian product")
+    W = t[:, None] * (Lc @ Vt.T / np.sqrt(sig)[None, :])
+    S = np.linalg.inv(W)
+    if not (np.all(np.isfinite(W)) and np.all(np.isfinite(S))):
+        raise SynthesisError("balanced coordinates: non-finite transform")
+    return S, W, sig
 
 
 def _stable_lyap(a: np.ndarray, q: np.ndarray) -> np.ndarray:

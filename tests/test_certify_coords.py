@@ -16,7 +16,13 @@ import numpy as np
 import pytest
 import scipy.linalg as sla
 
-from synthesis.certify import Certificate, _digest, bounded_real_certificate, verify_json
+from synthesis.certify import (
+    Certificate,
+    _digest,
+    bounded_real_certificate,
+    certify_upper_bound,
+    verify_json,
+)
 from synthesis.certify_coords import exact_transformed_lmi, kalman_coordinates
 from synthesis.errors import InfeasibleError, SynthesisError
 from synthesis.norms import hinfnorm
@@ -208,10 +214,10 @@ def test_gamma_below_the_norm_is_never_certified(case):
 def test_kalman_method_argument_and_unsupported_forms():
     G = _nonminimal(0)
     Gd = control.c2d(control.ss(control.tf([1.0], [1.0, 2.0])), 0.1)
-    with pytest.raises(SynthesisError, match="no Kalman-coordinate certificate"):
+    with pytest.raises(SynthesisError, match="no kalman-coordinate certificate"):
         bounded_real_certificate(Gd, 1.0, method="kalman", fallback=False)  # continuous form only
     with pytest.raises(SynthesisError, match="method"):
-        bounded_real_certificate(G, 1.0, method="balanced")
+        bounded_real_certificate(G, 1.0, method="hamiltonian")
 
 
 # --------------------------------------------------------------------------------------------------
@@ -326,3 +332,116 @@ def test_in_memory_transform_must_be_complete(case):
     assert not replace(cert, W=None).verify().passed
     assert "both S and W" in replace(cert, S=None).verify().reasons[0]
     assert not replace(cert, S=cert.S[:-1]).verify().passed
+
+
+# --------------------------------------------------------------------------------------------------
+# weak spot (b): the stiff Skogestad-Postlethwaite Ex. 2.11 mixed-sensitivity closed loop
+
+
+def _exact_gain(A, B, C, D, w: float) -> float:
+    """``sigma_max(C (jw I - A)^-1 B + D)`` for one input, by exact rational Gaussian elimination
+    (independent of every solver: the stored doubles are rationals; only the final sqrt is rounded)."""
+    n = A.shape[0]
+    F = Fraction
+    wf = F(w)
+    # complex numbers as pairs (re, im) of Fractions
+    M = [[(F(-float(A[i, j])), wf if i == j else F(0)) for j in range(n)] + [(F(float(B[i, 0])), F(0))]
+         for i in range(n)]
+
+    def mul(a, b):
+        return (a[0] * b[0] - a[1] * b[1], a[0] * b[1] + a[1] * b[0])
+
+    def div(a, b):
+        d = b[0] * b[0] + b[1] * b[1]
+        return ((a[0] * b[0] + a[1] * b[1]) / d, (a[1] * b[0] - a[0] * b[1]) / d)
+
+    for k in range(n):
+        piv = max(range(k, n), key=lambda r: abs(float(M[r][k][0])) + abs(float(M[r][k][1])))
+        M[k], M[piv] = M[piv], M[k]
+        for r in range(k + 1, n):
+            if M[r][k] == (0, 0):
+                continue
+            f = div(M[r][k], M[k][k])
+            for c in range(k, n + 1):
+                fm = mul(f, M[k][c])
+                M[r][c] = (M[r][c][0] - fm[0], M[r][c][1] - fm[1])
+    x = [None] * n
+    for k in reversed(range(n)):
+        acc = M[k][n]
+        for c in range(k + 1, n):
+            t = mul(M[k][c], x[c])
+            acc = (acc[0] - t[0], acc[1] - t[1])
+        x[k] = div(acc, M[k][k])
+    total = F(0)
+    for i in range(C.shape[0]):
+        y = (F(float(D[i, 0])), F(0))
+        for j in range(n):
+            t = mul((F(float(C[i, j])), F(0)), x[j])
+            y = (y[0] + t[0], y[1] + t[1])
+        total += y[0] * y[0] + y[1] * y[1]
+    return float(total) ** 0.5
+
+
+@pytest.fixture(scope="module")
+def sp_loop():
+    from synthesis.hinf_lmi import mixsyn
+    from synthesis.plant import lft
+
+    s = control.tf([1, 0], [1])
+    G = 200 / (10 * s + 1) / (0.05 * s + 1) ** 2
+    W1 = (s / np.sqrt(1.5) + 10) ** 2 / (s + 1e-3) ** 2
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", UserWarning)
+        res = mixsyn(G, W1, 1, time_limit=5)
+    cl = lft(res.plant, res.K)
+    return res, cl
+
+
+@pytest.mark.slow
+def test_stiff_mixed_sensitivity_loop_is_certified_at_an_honest_bound(sp_loop):
+    res, cl = sp_loop
+    A, B, C, D = (np.asarray(M, float) for M in (cl.A, cl.B, cl.C, cl.D))
+    assert B.shape[1] == 1
+    # exact lower bound of the norm of the STORED loop on a grid through its low-frequency bump
+    grid = np.concatenate([np.geomspace(1e-4, 1e2, 25), np.linspace(1.2e-3, 2.4e-3, 13)])
+    lower = max(_exact_gain(A, B, C, D, float(w)) for w in grid)
+    assert lower > 0.99 * res.gamma
+    # whatever the route, a certificate below the exact lower bound is impossible
+    with pytest.raises(SynthesisError):
+        bounded_real_certificate(cl, lower * (1 - 1e-9))
+    # the bound hinf_lmi asks for (gamma (1 + 1e-6)) is certified only if it is true
+    try:
+        asked = bounded_real_certificate(cl, res.gamma * (1 + 1e-6))
+    except SynthesisError:
+        asked = None
+    if asked is not None:
+        assert asked.gamma > lower and asked.verify().passed
+    # the smallest back-off that verifies: a certificate of the caller's loop, honest about its bound
+    cert = certify_upper_bound(cl, res.gamma * (1 + 1e-6))
+    assert cert.gamma > lower
+    assert cert.gamma <= res.gamma * (1 + 1e-6) * (1 + 1e-3) * (1 + 1e-12)
+    assert cert.metadata["requested_gamma"] == res.gamma * (1 + 1e-6)
+    assert cert.gamma == cert.metadata["requested_gamma"] * (1 + cert.metadata["backoff"])
+    for name, M in (("A", A), ("B", B), ("C", C), ("D", D)):
+        assert np.array_equal(getattr(cert, name), M)
+    assert verify_json(cert.to_json()).passed
+    # the stiff loop needs the coordinate change: the plain routes fail even at the certified bound
+    for method in ("sdp", "riccati"):
+        with pytest.raises(SynthesisError):
+            bounded_real_certificate(cl, cert.gamma, method=method, fallback=False)
+    balanced = bounded_real_certificate(cl, cert.gamma, method="balanced", fallback=False)
+    assert balanced.transformed and balanced.metadata["coordinates"] == "balanced"
+    assert balanced.verify().passed
+
+
+def test_certify_upper_bound_arguments():
+    G = _nonminimal(0)
+    norm = hinfnorm(G).value
+    cert = certify_upper_bound(G, 0.5 * norm, backoffs=(0.0, 1.5))  # 0.5 norm is false, 1.25 norm is not
+    assert cert.metadata["backoff"] == 1.5 and cert.gamma == 0.5 * norm * 2.5
+    with pytest.raises(SynthesisError, match="no back-off"):
+        certify_upper_bound(G, 0.5 * norm, backoffs=(0.0, 0.5))  # never certifies a false claim
+    with pytest.raises(SynthesisError, match="backoffs"):
+        certify_upper_bound(G, 1.0, backoffs=(-0.1,))
+    with pytest.raises(SynthesisError, match="gamma"):
+        certify_upper_bound(G, -1.0)
