@@ -22,7 +22,7 @@ from typing import Any
 
 import numpy as np
 
-from .certify_coords import exact_transformed_lmi, transformed_data
+from .certify_coords import accurate_transformed_system, exact_transformed_lmi, transformed_data
 from .errors import InfeasibleError, SolverError, SynthesisError
 from .lmi import (
     LMI_KINDS,
@@ -737,10 +737,17 @@ def _balanced_certificate(kind, A, B, C, D, gamma, dt, norm, meta, margin, solve
         S, W, hsv = balanced_coordinates(A, B, C, discrete=dt > 0)
     except (SynthesisError, np.linalg.LinAlgError, ValueError):
         return None
-    P, Ah, Bh, Ch = transformed_data(A, B, C, S, W)
+    try:
+        Ah, Bh, Ch = accurate_transformed_system(A, B, C, S, W)
+    except (SynthesisError, OverflowError, ValueError):
+        return None
+    P = np.eye(n)  # the candidates certify the system in x = S^-1 z (see accurate_transformed_system)
     ones = np.ones(n)
 
     def candidates():
+        if kind in ("bounded_real", "kyp"):
+            for eps, X in _weighted_riccati_candidates(Ah, Bh, Ch, D, gamma, norm):
+                yield (X * gamma if kind == "kyp" else X), f"weighted riccati eps={eps:.3g}"
         try:
             for eps, X in brl_riccati_candidates(kind, Ah, Bh, Ch, D, gamma, ones, norm):
                 yield X, f"riccati eps={eps:.3g}"
@@ -766,6 +773,55 @@ def _balanced_certificate(kind, A, B, C, D, gamma, dt, norm, meta, margin, solve
         if cert.verify(tol=margin).passed:
             return cert
     return None
+
+
+def _weighted_riccati_candidates(A, B, C, D, gamma, norm, rounds: int = 3):
+    """Strict bounded-real Riccati solutions with a diagonally weighted regularisation (continuous time).
+
+    ``A'X + XA + (XB + C'D) R^-1 (B'X + D'C) + C'C + eps Q = 0`` with ``Q = diag(q)``, ``R = gamma^2 I - D'D``
+    (Zhou, Doyle & Glover 1996, Cor. 13.24 with the output augmented by ``sqrt(eps) Q^1/2``): the
+    stabilising solution makes the KYP matrix ``<= -eps Q`` on the state block whenever
+    ``eps < (gamma^2 - ||G||^2) / ||Q^1/2 (sI - A)^-1 B||_inf^2``. Round 1 takes ``q = 1``; later
+    rounds set ``q`` to the diagonal of the LMI of the best candidate so far, so that the margin is
+    uniform AFTER the Jacobi scaling of the verification (stiff states with large diagonal entries get a
+    proportionally larger margin). Yields ``(eps, X)`` of the bounded-real form (KYP ``X / gamma``).
+    """
+    import control
+    import scipy.linalg as sla
+
+    from .norms import hinfnorm
+
+    n, m = B.shape
+    Rg = gamma**2 * np.eye(m) - D.T @ D
+    q = np.ones(n)
+    for _ in range(rounds):
+        try:
+            f_norm = hinfnorm(control.ss(A, B, np.diag(np.sqrt(q)), np.zeros((n, m)))).value
+        except SynthesisError:
+            return
+        if not (f_norm > 0 and gamma > norm):
+            return
+        eps_max = (gamma**2 - norm**2) / f_norm**2
+        best = None
+        for fac in (0.5, 0.35, 0.2, 0.1, 0.05, 0.02, 1e-2, 1e-3):
+            eps = eps_max * fac
+            try:
+                with np.errstate(all="ignore"):
+                    X = sla.solve_continuous_are(A, B, C.T @ C + eps * np.diag(q), -Rg, s=C.T @ D)
+            except (np.linalg.LinAlgError, ValueError):
+                continue
+            if not np.all(np.isfinite(X)):
+                continue
+            X = 0.5 * (X + X.T) / gamma
+            yield eps, X
+            M = lmi_matrix("bounded_real", A, B, C, D, X, gamma)
+            d = _jacobi(M)
+            score = float(np.linalg.eigvalsh(-(M * d[:, None] * d[None, :]))[0])
+            if best is None or score > best[0]:
+                best = (score, np.abs(np.diag(M))[:n])
+        if best is None or not np.all(best[1] > 0):
+            return
+        q = best[1] / best[1].max()
 
 
 def _sdp_certificate(kind, A, B, C, D, gamma, dt, t, norm, meta, margin, what, solver, solver_options):

@@ -50,7 +50,7 @@ import scipy.linalg as sla
 from .errors import SynthesisError
 
 __all__ = ["transformed_data", "exact_transformed_lmi", "kalman_coordinates", "balanced_coordinates",
-           "lift_minimal_x", "KALMAN_RTOL"]
+           "accurate_transformed_system", "lift_minimal_x", "KALMAN_RTOL"]
 
 #: relative rank tolerance of the Kalman (staircase) decomposition
 KALMAN_RTOL = 1e-9
@@ -311,6 +311,28 @@ def _xround(x: tuple[np.ndarray, int]) -> tuple[np.ndarray, np.ndarray]:
         err[idx] = abs(float(val))
     eps_ld = float(np.finfo(dt).eps)
     return out, 2.0 * eps_ld * err + 4.0 * np.finfo(float).tiny
+
+
+def accurate_transformed_system(A, B, C, S, W) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(S A T, S B, C T)`` with ``T = S^-1`` to second order, rounded once to double.
+
+    The verifier proves the LMI for ``X = S' X_b S``, so the system that ``X_b`` must certify is the one
+    in the coordinates ``x = S^-1 z``, not ``x = W z``. With ``E = I - S W`` (exact), ``T = W (I + E + E^2)``
+    has error ``O(|E|^3)``; all products are exact (:func:`exact_transformed_lmi`'s integer arithmetic)
+    and only the results are rounded. On stiff loops (S&P Ex. 2.11: ``cond W ~ 1e6``) the naive
+    ``S A W`` in double misplaces the norm by ~1e-6 relative, more than the gap being certified.
+    For constructing candidates only.
+    """
+    n = np.asarray(A).shape[0]
+    xS, xW, xA, xB, xC = (_exact(v) for v in (S, W, A, B, C))
+    eye = (np.eye(n, dtype=int).astype(object), 0)
+    E = _xadd(eye, _xmul(xS, xW), -1)
+    T1 = _xadd(xW, _xmul(xW, E))  # W (I + E)
+    T = _xadd(xW, _xmul(T1, E))  # W (I + E + E^2)
+    Ah = _xround(_xmul(_xmul(xS, xA), T))[0].astype(float)
+    Bh = _xround(_xmul(xS, xB))[0].astype(float)
+    Ch = _xround(_xmul(xC, T))[0].astype(float)
+    return Ah, Bh, Ch
 
 
 def exact_transformed_lmi(kind: str, A, B, C, D, S, W, X, gamma: float):
