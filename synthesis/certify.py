@@ -612,13 +612,9 @@ def bounded_real_certificate(
             return cert
         first_error = SolverError(
             f"{what}: no strict Riccati solution passed the numpy verification", status="riccati")
-        if fallback:
-            try:
-                return _sdp_certificate(kind, A, B, C, D, gamma, dt, t, nr.value, meta, margin, what,
-                                        solver, solver_options)
-            except (SolverError, InfeasibleError) as exc:
-                first_error = exc
     if fallback:
+        # transformed coordinates first (O(n^3) each, ~0.3 s at 40 states), the SDP last when it is
+        # large (~15 s at 40 states with Clarabel)
         tried = {"kalman": _kalman_certificate, "balanced": _balanced_certificate}.get(method)
         for make in (_kalman_certificate, _balanced_certificate):
             if make is tried:
@@ -626,10 +622,17 @@ def bounded_real_certificate(
             cert = make(kind, A, B, C, D, gamma, dt, nr.value, meta, margin, solver, solver_options)
             if cert is not None:
                 return cert
+        if primary == "riccati":
+            try:
+                return _sdp_certificate(kind, A, B, C, D, gamma, dt, t, nr.value, meta, margin, what,
+                                        solver, solver_options)
+            except (SolverError, InfeasibleError) as exc:
+                first_error = exc
     raise SolverError(
         f"{first_error}; neither the SDP, the strict Riccati construction of X nor the Kalman- or "
-        "balanced-coordinate certificates passed the numpy verification (at this gap the LMI margin is below the "
-        f"floating-point error bound of its assembly): certify a slightly larger gamma, e.g. "
+        "balanced-coordinate certificates passed the numpy verification (at this gap the LMI margin is "
+        "below the floating-point error bound of its assembly, or the computed norm is low): certify a "
+        f"slightly larger gamma (certify_upper_bound), e.g. "
         f"{gamma * (1 + 1e-4):.10g}",
         status=getattr(first_error, "status", None) or "failed",
     ) from first_error

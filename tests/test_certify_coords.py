@@ -445,3 +445,19 @@ def test_certify_upper_bound_arguments():
         certify_upper_bound(G, 1.0, backoffs=(-0.1,))
     with pytest.raises(SynthesisError, match="gamma"):
         certify_upper_bound(G, -1.0)
+
+
+def test_analysis_criteria_certify_the_dob_loop(dob_cert):
+    """synthesis.analysis eqs. (18)/(20) (default route, no design-level helper): when they pass, the
+    certificate exists, re-verifies from its JSON and stores the criterion's own system."""
+    from mheli_sym.designs import DEFAULT_RHO, default_v_hf, default_v_lf
+    from synthesis.analysis import mixed_sensitivity, robust_stability
+
+    dobd, _ = dob_cert
+    for res in (robust_stability(dobd.K, dobd.G, default_v_hf()),
+                mixed_sensitivity(dobd.K, dobd.G, default_v_hf(), default_v_lf(), DEFAULT_RHO)):
+        assert res.passed and res.certificate is not None, res.info
+        cert = res.certificate
+        assert res.certified and verify_json(cert.to_json()).passed and cert.gamma == 1.0
+        for name in ("A", "B", "C", "D"):
+            assert np.array_equal(getattr(cert, name), np.asarray(getattr(res.system, name), float))
