@@ -21,7 +21,10 @@ time limit (Clarabel checks it only between interior-point iterations, ~1.2 s ea
 Reference optima: ``gamma_lmi_ref`` is the LMI optimum from ``data/compleib/lmi_reference.json`` (a long
 gamma minimisation alone, :func:`lmi_reference`) when the plant is there, else the ``gamma_lmi`` of the
 last full LMI run (``benchmarks/results/compleib.csv``); ``ratio_ref = gamma / gamma_lmi_ref``. The
-summary's ``within_2pct_of_lmi`` uses ``ratio`` on ``lmi``-route rows and ``ratio_ref`` on the others.
+summary's ``within_2pct_of_lmi`` counts rows with ``ratio_best <= 1.02``: gamma over the best LMI optimum
+known (:func:`best_ratio`). ``sb10ad_achieved`` is the norm SB10AD's own controller achieves (needs slycot,
+computed outside the timing); ``sb10ad_within_0.5pct_or_better_than_achieved`` counts plants where gamma is
+within 0.5% of SB10AD's reported gamma or at most 0.5% above what its controller achieves.
 """
 
 from __future__ import annotations
@@ -51,7 +54,8 @@ DATA = REPO / "data" / "compleib"
 RESULTS = REPO / "benchmarks" / "results"
 FIELDS = ["plant", "nx", "nw", "nu", "nz", "ny", "gamma_lmi", "gamma", "ratio", "bound", "gamma_lmi_min", "stable", "order",
           "time_s", "status", "retries", "route", "eps", "gamma_lmi_ref", "ratio_ref", "ref_source",
-          "sb10ad_outcome", "sb10ad_gamma", "vs_sb10ad", "message"]
+          "ratio_best", "sb10ad_outcome", "sb10ad_gamma", "vs_sb10ad", "sb10ad_achieved", "vs_sb10ad_achieved",
+          "message"]
 ROUTES = ("lmi", "regularised")
 
 
@@ -90,6 +94,23 @@ def gamma_references(data: dict) -> dict[str, tuple[float, str]]:
     return out
 
 
+def best_ratio(row: dict) -> float | None:
+    """``gamma`` over the best LMI optimum known for the plant (the 2% criterion of issue 6).
+
+    The smallest of: this run's gamma minimisations (``gamma_lmi_min``, LMI route), the reference
+    optimum (``gamma_lmi_ref``), and, on the LMI route, the optimum of the accepted plan (``gamma_lmi``).
+    A regularised-route ``gamma_lmi`` is a Riccati bound, not an LMI optimum, and is not used. With
+    no positive LMI optimum the ratio is 1 when gamma is 0 too (gamma-zero plants), else None.
+    """
+    cands = [row.get("gamma_lmi_min"), row.get("gamma_lmi_ref")]
+    if row.get("route", "lmi") == "lmi":
+        cands.append(row.get("gamma_lmi"))
+    pos = [float(c) for c in cands if c is not None and float(c) > 0]
+    if not pos:
+        return None
+    return float(row["gamma"]) / min(pos)
+
+
 def run_one(name: str, data: dict, ref: dict, time_limit: float, route: str = "lmi") -> dict:
     P = load_plant(name, data)
     r = ref.get(name, {})
@@ -120,7 +141,36 @@ def run_one(name: str, data: dict, ref: dict, time_limit: float, route: str = "l
         if row["sb10ad_gamma"]:
             row["vs_sb10ad"] = res.gamma / row["sb10ad_gamma"] - 1.0
     row["time_s"] = time.perf_counter() - t0
+    if row["sb10ad_gamma"] and row.get("gamma") is not None:  # outside the timing
+        row["sb10ad_achieved"] = sb10ad_achieved(P)
+        if row["sb10ad_achieved"]:
+            row["vs_sb10ad_achieved"] = row["gamma"] / row["sb10ad_achieved"] - 1.0
     return row
+
+
+def sb10ad_achieved(P: GeneralizedPlant) -> float | None:
+    """The closed-loop norm SB10AD's own controller achieves (``hinfnorm``), None without slycot.
+
+    SB10AD's reported gamma is the bisection level its Riccati tests accepted; on COMPleib EB1-EB4 its
+    controller misses it by 30% to 30x (EB1: 2.429 reported, 3.253 achieved), so both are compared.
+    """
+    try:
+        import control
+
+        from synthesis.norms import hinfnorm
+        from synthesis.plant import lft
+
+        D = np.block([[P.D11, P.D12], [P.D21, np.zeros((P.ny, P.nu))]])
+        ss = control.ss(P.A, np.hstack([P.B1, P.B2]), np.vstack([P.C1, P.C2]), D)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            K = control.hinfsyn(ss, P.ny, P.nu)[0]
+        cl = lft(P, K)
+        if not np.all(cl.poles().real < 0):
+            return float("inf")
+        return float(hinfnorm(cl).value)
+    except Exception:  # noqa: BLE001 - slycot missing or SB10AD failing: no comparison
+        return None
 
 
 def _child(conn, name: str, data: dict, ref: dict, time_limit: float, route: str) -> None:
@@ -256,20 +306,24 @@ def main(argv: list[str] | None = None) -> int:
         if name in refs and row.get("gamma") is not None:
             row["gamma_lmi_ref"], row["ref_source"] = refs[name]
             row["ratio_ref"] = row["gamma"] / refs[name][0] if refs[name][0] > 0 else None
+        if row.get("gamma") is not None:
+            row["ratio_best"] = best_ratio(row)
         rows.append(row)
     total = time.perf_counter() - t_all
     print(f"\r[{'#' * 30}] {len(names)}/{len(names)}          ", file=sys.stderr)
     head = ("plant", "nx", "nw", "nu", "nz", "ny", "gamma_lmi", "gamma", "ratio", "stable", "order", "time_s",
-            "status", "retries", "route", "eps", "gamma_lmi_ref", "ratio_ref", "sb10ad_outcome", "vs_sb10ad")
-    widths = (8, 3, 3, 3, 3, 3, 11, 11, 9, 6, 5, 7, 10, 7, 19, 6, 11, 9, 30, 10)
+            "status", "retries", "route", "eps", "gamma_lmi_ref", "ratio_best", "sb10ad_outcome", "vs_sb10ad",
+            "vs_sb10ad_achieved")
+    widths = (8, 3, 3, 3, 3, 3, 11, 11, 9, 6, 5, 7, 10, 7, 19, 6, 11, 9, 30, 10, 10)
     print(" ".join(h.rjust(w) for h, w in zip(head, widths, strict=False)))
     for row in rows:
         print(" ".join(_fmt(row.get(h)).rjust(w)[: max(w, len(_fmt(row.get(h))))] for h, w in zip(head, widths, strict=False)))
     verified = [r for r in rows if r["status"] == "verified"]
-    within = [r for r in verified if (r.get("ratio") if r.get("route", "lmi") == "lmi" else r.get("ratio_ref"))
-              is not None and (r["ratio"] if r.get("route", "lmi") == "lmi" else r["ratio_ref"]) <= 1.02]
+    within = [r for r in verified if r.get("ratio_best") is not None and r["ratio_best"] <= 1.02]
     sb = [r for r in verified if r.get("vs_sb10ad") is not None]
     sb_ok = [r for r in sb if abs(r["vs_sb10ad"]) <= 0.005]
+    sb_ach = [r for r in sb if abs(r["vs_sb10ad"]) <= 0.005 or (r.get("vs_sb10ad_achieved") is not None
+                                                                 and r["vs_sb10ad_achieved"] <= 0.005)]
     slowest = max(rows, key=lambda r: r["time_s"])
     load1 = os.getloadavg()
     summary = {
@@ -279,6 +333,7 @@ def main(argv: list[str] | None = None) -> int:
         "timeout": sum(r["status"] == "timeout" for r in rows), "route": args.route,
         "hard_limit": not args.no_hard_limit, "time_limit_s": args.time_limit,
         "sb10ad_solved": len([r for r in rows if r.get("sb10ad_gamma")]), "sb10ad_within_0.5pct": len(sb_ok),
+        "sb10ad_within_0.5pct_or_better_than_achieved": len(sb_ach),
         "total_time_s": total, "slowest": slowest["plant"], "slowest_time_s": slowest["time_s"],
         "loadavg_start": load0, "loadavg_end": load1, "cpus": os.cpu_count(),
     }  # fmt: skip

@@ -280,25 +280,34 @@ def _reconstruct(plant: GeneralizedPlant, prep: Any, plan: dict[str, Any], bo: f
     floor = max(gamma_lmi, 1e-8)
     g1 = gamma_lmi + bo * floor
     g2 = gamma_lmi + 2 * bo * floor
-    cond = ga.condition_rs(Ps, pr, g1, plan["bound"], plan["solver"], log, deadline - time.perf_counter(),
-                           verbose, nu_hint=prep[5])
-    if isinstance(cond, str):
-        return f"condition {plan} backoff {bo:g}: {cond}"
     why: list[str] = []
-    for route in ("explicit", "sdp"):
-        if route == "sdp" and deadline - time.perf_counter() <= 0:
-            why.append("time budget exhausted before the controller SDP")
+    # the size hint of the gamma minimisation saves the size SDP; when its conditioning gives no
+    # verified controller, the size SDP is solved after all (COMPleib NN3: 9.65 with the hint only,
+    # 9.015 with the size SDP, LMI optimum 8.972)
+    hints = [prep[5], None] if prep[5] is not None else [None]
+    for hint in hints:
+        if deadline - time.perf_counter() <= 0:
+            why.append("time budget exhausted before the conditioning")
             break
-        theta, k, status, margin, how = _controller_data(Ps, cond, g2, plan, route, ctx)
-        if theta is None or margin >= 0:
-            why.append(f"{route}: {status}, margin {margin:.3g}")
+        cond = ga.condition_rs(Ps, pr, g1, plan["bound"], plan["solver"], log, deadline - time.perf_counter(),
+                               verbose, nu_hint=hint)
+        if isinstance(cond, str):
+            why.append(f"condition ({'size hint' if hint is not None else 'size SDP'}): {cond}")
             continue
-        out = _verify(plant, theta, k, sc, gamma_lmi, gamma_tol)
-        if isinstance(out, str):
-            why.append(f"{how}: {out}")
-            continue
-        K, cl, gamma, poles = out
-        return K, cl, gamma, cond, k, margin, poles, g1, g2, how
+        for route in ("explicit", "sdp"):
+            if route == "sdp" and deadline - time.perf_counter() <= 0:
+                why.append("time budget exhausted before the controller SDP")
+                break
+            theta, k, status, margin, how = _controller_data(Ps, cond, g2, plan, route, ctx)
+            if theta is None or margin >= 0:
+                why.append(f"{route}: {status}, margin {margin:.3g}")
+                continue
+            out = _verify(plant, theta, k, sc, gamma_lmi, gamma_tol)
+            if isinstance(out, str):
+                why.append(f"{how}: {out}")
+                continue
+            K, cl, gamma, poles = out
+            return K, cl, gamma, cond, k, margin, poles, g1, g2, how
     return f"controller {plan} backoff {bo:g}: " + "; ".join(why)
 
 
@@ -506,7 +515,7 @@ def hinfsyn_lmi(
         # one takes the better of the two (module docstring)
         factor = _RICCATI_FACTOR if kind == "regular" else 1.0
         if early is not None and gamma > factor * early.gamma:
-            return _finish_alternative(early, certify, failures, gamma)
+            return _finish_alternative(early, certify, failures, gamma, gamma_mins)
         Ps, sc, pr, rs = prep[:4]
         T = sc.T
         Ti = np.linalg.inv(T)
@@ -535,11 +544,11 @@ def hinfsyn_lmi(
             R=T @ cond.R @ T.T, S=Ti.T @ cond.S @ Ti, plant=plant, diagnostics=diagnostics,
         )  # fmt: skip
     if early is not None and (kind == "rank-singular" or log.entries):
-        return _finish_alternative(early, certify, failures, None)
+        return _finish_alternative(early, certify, failures, None, gamma_mins)
     if kind == "axis-zeros" and log.entries:
         alt = _alternative_route(plant, gamma_tol, max(t_start + time_limit - time.perf_counter(), 1e-3))
         if alt is not None:
-            return _finish_alternative(alt, certify, failures, None)
+            return _finish_alternative(alt, certify, failures, None, gamma_mins)
     retries = max(n_trials - 1, 0)
     all_infeasible = bool(prepared) and all(p == "infeasible" for p in prepared.values())
     statuses = "; ".join(failures)
@@ -590,11 +599,15 @@ def _alternative_route(plant: GeneralizedPlant, gamma_tol: float, time_limit: fl
 
 
 def _finish_alternative(res: HinfResult, certify: bool, failures: list[str], lmi_gamma: float | None,
-                        ) -> HinfResult:
-    """The Riccati-route result with its certificate and what the LMI route gave in the diagnostics."""
+                        gamma_mins: list[dict[str, Any]]) -> HinfResult:
+    """The Riccati-route result with its certificate and what the LMI route gave in the diagnostics.
+
+    ``lmi_gamma``: the verified LMI closed-loop norm (None if no LMI controller verified);
+    ``gamma_minimisations``: the LMI optima of the plans tried (lower bounds up to solver accuracy).
+    """
     cert, note = _certificate(res.closed_loop, res.gamma) if certify else (None, "not requested")
     diagnostics = {**res.diagnostics, "lmi_failures": list(failures), "lmi_gamma": lmi_gamma,
-                   "certificate": note}
+                   "gamma_minimisations": list(gamma_mins), "certificate": note}
     return HinfResult(**{**res.__dict__, "certificate": cert, "diagnostics": diagnostics})
 
 
