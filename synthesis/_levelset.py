@@ -11,17 +11,20 @@ wrapper checks the input, maps discrete systems and balances the state). The mod
 low per-call overhead, because on small systems (n < 20) the cost of a norm is dominated by Python and
 NumPy call overhead rather than by floating-point work:
 
-* LAPACK is called directly (``dgeev``/``zgeev``, ``zgesv``, ``dgesv``, ``zgesdd``,
-  ``zgetrf``/``zgecon``) instead of through ``numpy.linalg``, whose per-call overhead (type dispatch,
-  error state) is 10-40 us; ``zgeev`` gives complex eigenvectors of small ``A`` (n <= 10) directly;
+* LAPACK is called directly (``dgeev``/``zgeev``, ``zgesv``, ``dgesv``, ``gesdd``, ``zgecon``,
+  ``dlange``, BLAS ``dgemm``) instead of through ``numpy.linalg``, whose per-call overhead (type
+  dispatch, error state) is 10-40 us; ``zgeev`` gives complex eigenvectors of small ``A`` (n <= 6)
+  directly, larger ones are unpacked from ``dgeev`` by one matrix product;
 * ``sigma_max`` over many frequencies uses closed forms of the Gram matrix (vector norm; 2 x 2
-  Hermitian; 3 x 3 trigonometric for choosing frequencies) and, for a few small matrices, plain
-  Python, instead of a batched SVD;
+  Hermitian; 3 x 3 trigonometric, for choosing frequencies) and, for a few small matrices, plain
+  Python, instead of a batched SVD; for ``min(p, m) >= 4`` only the points whose Frobenius norm
+  allows them to hold the maximum get an SVD;
 * the lower bound of step 1 of [1] and the midpoints of step 4 get a three-point parabola each (one
-  vectorised evaluation), then up to three successive parabolas through ``1 / sigma^2`` (exact for a
-  resonance dominated by one pole) around the best: the peak is then usually within ``tol`` of the
-  norm and a single Hamiltonian eigenvalue problem certifies it (two were typical before);
-* the Hamiltonian of eq. (3) is assembled directly for each level (two small ``dgesv`` solves).
+  vectorised evaluation), then one five-point quartic fit around the best vertex (a second
+  evaluation): the peak is then usually within ``tol`` of the norm and a single Hamiltonian
+  eigenvalue problem certifies it (two were typical before);
+* the Hamiltonian of eq. (3) is the Schur complement of the extended Hamiltonian pencil, one
+  (m + p) x (m + p) ``dgesv`` and one ``dgemm`` per level.
 
 The result is certified exactly as before: ``value`` is a singular value actually attained (evaluated
 by a linear solve and an SVD or closed form at ``peak_frequency``), and the iteration stops when
@@ -40,7 +43,9 @@ from .errors import SynthesisError
 
 _lp = sla.lapack
 _dgeev, _zgesv, _zgesdd, _dgesdd = _lp.dgeev, _lp.zgesv, _lp.zgesdd, _lp.dgesdd
-_zgetrf, _zgetrs, _zgecon, _zgeev = _lp.zgetrf, _lp.zgetrs, _lp.zgecon, _lp.zgeev
+_dgesv, _dlange = _lp.dgesv, _lp.dlange
+_dgemm = sla.blas.dgemm
+_zgecon, _zgeev = _lp.zgecon, _lp.zgeev
 
 MAX_ITERATIONS = 100
 # refine peaks by a secant iteration on d sigma_max / dw when the Hamiltonian is large enough that
@@ -49,17 +54,21 @@ REFINE_MIN_STATES = 40
 _REFINE_STARTS = 2
 # modal (eigenvector) evaluation of G is used when cond_1(V) is below this (estimated by zgecon)
 _MODAL_COND = 1e8
-_ZGEEV_MAX = 10
+_ZGEEV_MAX = 6
 # below this many frequencies a batched SVD is cheaper than the Gram formulas for min(p, m) >= 3
 _SVD_MAX_STACK = 12
 # up to this many frequencies, sigma_max for min(p, m) = 2 (3) is computed in plain Python
 _PY_MAX_STACK2 = 8
 _PY_MAX_STACK3 = 10
-# at most this many refinements of a peak by successive parabolas (:func:`_peak`)
-_POLISH_STEPS = 3
+# :meth:`Response.top_triple` filters by Frobenius norms above this many points, if at most
+# _FILTER_MAX points (candidates and their triples) remain
+_FILTER_MIN = 9
+_FILTER_MAX = 12
+# samples this close below the level (relative) are re-evaluated exactly before the iteration stops
+_LEVEL_RECHECK = 1e-6
 # half-width of the parabola at a pole candidate, relative to |Re lam|
 _CAND_WIDTH = 0.25
-# half-width reduction per successive parabola
+# half-width of the second (five-point) round of :func:`_peak`, relative to the first
 _SHRINK = 0.03
 # Hamiltonians up to this order have their eigenvalues screened in plain Python (cheaper than NumPy calls)
 _SCREEN_PY_MAX = 48
@@ -68,9 +77,11 @@ _SCREEN_PY_MAX = 48
 def eig_real(A: np.ndarray, vectors: bool) -> tuple[np.ndarray, np.ndarray | None]:
     """Eigenvalues (complex, shape (n,)) and, if ``vectors``, unit-norm complex right eigenvectors of A.
 
-    LAPACK called directly: ``zgeev`` on small matrices (n <= 10, where unpacking real eigenvectors
-    costs more than the complex arithmetic), else ``dgeev`` with the real-packed eigenvectors of
-    complex-conjugate pairs unpacked (column j + i column j+1, and its conjugate).
+    LAPACK called directly: ``zgeev`` on small matrices (n <= 6, where unpacking real eigenvectors
+    costs more than the complex arithmetic), else ``dgeev``, whose real-packed eigenvectors ``vr`` of a
+    complex-conjugate pair (columns j, j+1) are unpacked as ``V = vr T`` with ``T`` the identity but for
+    the 2 x 2 blocks ``[[1, 1], [i, -i]]`` (``v_j = re + i im``, ``v_j+1`` its conjugate; one matrix
+    product, exact since every product is by 1 or +-i).
     """
     n = A.shape[0]
     if vectors and n <= _ZGEEV_MAX:
@@ -84,13 +95,23 @@ def eig_real(A: np.ndarray, vectors: bool) -> tuple[np.ndarray, np.ndarray | Non
     lam = wr + 1j * wi
     if not vectors:
         return lam, None
-    V = vr.astype(complex)
-    pos = np.flatnonzero(wi > 0)
-    if pos.size:
-        re, im = vr[:, pos], vr[:, pos + 1]
-        V[:, pos] = re + 1j * im
-        V[:, pos + 1] = re - 1j * im
-    return lam, V
+    wl = wi.tolist()
+    idx: list[int] = []
+    val: list[complex] = []
+    j = 0
+    while j < n:
+        k = j * (n + 1)
+        if wl[j] > 0.0 and j + 1 < n:  # dgeev: a pair is stored as (re, im) with wi[j] > 0
+            idx += [k, k + 1, k + n, k + n + 1]
+            val += [1.0, 1.0, 1j, -1j]
+            j += 2
+        else:
+            idx.append(k)
+            val.append(1.0)
+            j += 1
+    T = np.zeros((n, n), dtype=complex)
+    T.flat[idx] = val
+    return lam, vr @ T
 
 
 def _smax(G: np.ndarray) -> float:
@@ -98,7 +119,8 @@ def _smax(G: np.ndarray) -> float:
 
     ``min(p, m) == 1``: the vector 2-norm; ``min(p, m) == 2``: the largest eigenvalue of the 2 x 2
     Gram matrix ``[[a, b], [b*, d]]``, ``(a + d) / 2 + sqrt(((a - d) / 2)^2 + |b|^2)`` (a sum of
-    non-negative terms, so relatively accurate like the SVD); otherwise LAPACK ``gesdd``.
+    non-negative terms, so relatively accurate like the SVD; in plain Python up to 16 entries);
+    otherwise LAPACK ``gesdd``.
     """
     p, m = G.shape
     if p == 0 or m == 0:
@@ -106,6 +128,8 @@ def _smax(G: np.ndarray) -> float:
     if p == 1 or m == 1:
         return math.sqrt(np.vdot(G, G).real)
     if p == 2 or m == 2:
+        if p * m <= 16:
+            return _smax2_py(G.tolist(), m == 2)
         X = G if m == 2 else G.T
         return _gram2_py((X.conj().T @ X).tolist())
     gesdd = _zgesdd if np.iscomplexobj(G) else _dgesdd
@@ -113,6 +137,22 @@ def _smax(G: np.ndarray) -> float:
     if info != 0:  # pragma: no cover - gesdd convergence failure
         s = np.linalg.svd(G, compute_uv=False)
     return float(s[0])
+
+
+def _smax2_py(rows: list, columns: bool) -> float:
+    """``sigma_max`` of a matrix with 2 columns (``columns``) or 2 rows, given as nested lists.
+
+    The 2 x 2 Gram matrix of the short side, accumulated in plain Python, and the closed form of
+    :func:`_gram2_py`.
+    """
+    a = d = 0.0
+    b = 0j
+    for x, y in (rows if columns else zip(*rows, strict=True)):
+        a += x.real * x.real + x.imag * x.imag
+        d += y.real * y.real + y.imag * y.imag
+        b += x.conjugate() * y
+    h = 0.5 * (a - d)
+    return math.sqrt(0.5 * (a + d) + math.sqrt(h * h + b.real * b.real + b.imag * b.imag))
 
 
 def _gram2_py(M: list) -> float:
@@ -157,14 +197,14 @@ def _smax_stack(G: np.ndarray) -> np.ndarray:
         return np.sqrt((Y * Y.conj()).real.sum(axis=1))
     if k > 3 and K <= _SVD_MAX_STACK:
         return np.linalg.svd(G, compute_uv=False)[:, 0]
-    X = G if m <= p else np.swapaxes(G, 1, 2)
-    Gm = np.swapaxes(X.conj(), 1, 2) @ X  # Gram matrix, (K, k, k)
+    X = G if m <= p else G.transpose(0, 2, 1)
+    Gm = X.conj().transpose(0, 2, 1) @ X  # Gram matrix, (K, k, k)
     if k == 2:
         if K <= _PY_MAX_STACK2:
             return np.array([_gram2_py(M) for M in Gm.tolist()])
-        a, d, b = Gm[:, 0, 0].real, Gm[:, 1, 1].real, Gm[:, 0, 1]
-        h = 0.5 * (a - d)
-        return np.sqrt(0.5 * (a + d) + np.sqrt(h * h + (b * b.conj()).real))
+        Gm = Gm.reshape(K, 4)  # rows [a, b, b*, d]
+        a, d = Gm[:, 0].real, Gm[:, 3].real
+        return np.sqrt(0.5 * (a + d) + np.hypot(0.5 * (a - d), np.abs(Gm[:, 1])))
     if k == 3:
         if K <= _PY_MAX_STACK3:
             return np.array([_gram3_py(M) for M in Gm.tolist()])
@@ -197,9 +237,9 @@ class Response:
 
     Uses the eigen-decomposition ``A = V diag(lam) V^-1`` when ``V`` is well conditioned
     (``cond_1(V) < 1e8``, estimated by LAPACK ``zgecon``): with ``mu = j lam`` and the residues
-    ``M_i = -j (C v_i)(V^-1 B)_i`` flattened to an (n, p m) matrix, ``G(j w_k) = sum_i M_i / (w_k + mu_i)
-    + D`` for all frequencies is one reciprocal and one matrix product. Otherwise batched linear
-    solves. :meth:`exact` always uses a linear solve (LAPACK ``zgesv``).
+    ``M_i = (C v_i)(V^-1 B)_i`` flattened to an (n, p m) matrix, ``G(j w_k) = sum_i M_i (-j) / (w_k +
+    mu_i) + D`` for all frequencies is one outer sum, one division and one matrix product. Otherwise
+    batched linear solves. :meth:`exact` always uses a linear solve (LAPACK ``zgesv``).
     """
 
     def __init__(self, A, B, C, D, lam, V):
@@ -210,32 +250,36 @@ class Response:
         self.modal = False
         self.res = None
         self.jeye = np.eye(n) * 1j
+        self.Bc = B.astype(complex, order="F")  # zgesv's right-hand side, converted once
+        self.Cc = C.astype(complex)
         if V is not None:
-            lu, piv, info = _zgetrf(V)
+            lu, _, VB, info = _zgesv(V, self.Bc)
             if info == 0:
                 # the eigenvectors have unit 2-norm, so ||V||_1 <= sqrt(n) (an upper bound)
                 rcond, info2 = _zgecon(lu, math.sqrt(n))
                 if info2 == 0 and rcond * _MODAL_COND > 1.0:
-                    VB, _ = _zgetrs(lu, piv, B)
                     self.modal = True
                     self.CV = CV = C @ V
                     self.VB = VB
                     self.mu = lam * 1j  # 1 / (j w - lam) = -j / (w + mu)
-                    if p == m == 1:  # SISO: residues -j (C v_i) (V^-1 B)_i
-                        self.res = (CV[0] * VB[:, 0]) * -1j
+                    if p == m == 1:  # SISO: residues (C v_i) (V^-1 B)_i
+                        self.res = CV[0] * VB[:, 0]
                         self.d0 = float(D[0, 0])
                     else:
-                        self.Mf = (CV.T[:, :, None] * (VB * -1j)[:, None, :]).reshape(n, p * m)
+                        self.Mf = (CV.T[:, :, None] * VB[:, None, :]).reshape(n, p * m)
                         self.Df = D.ravel()
 
-    def many(self, w: np.ndarray) -> np.ndarray:
-        """``sigma_max(G(j w_k))`` for each ``w_k`` of the 1-D array ``w`` (modal when possible)."""
+    def many(self, w) -> np.ndarray:
+        """``sigma_max(G(j w_k))`` for each ``w_k`` of the 1-D array (or list) ``w`` (modal when possible)."""
         if self.modal:
-            R = 1.0 / (w[:, None] + self.mu)
+            R = -1j / np.add.outer(w, self.mu)  # 1 / (j w_k - lam_i)
             if self.res is not None:
                 return np.abs(R @ self.res + self.d0)
-            G = (R @ self.Mf + self.Df).reshape(len(w), self.p, self.m)
+            G = R @ self.Mf
+            G += self.Df
+            G = G.reshape(len(w), self.p, self.m)
         else:
+            w = np.asarray(w, dtype=float)
             M = np.repeat(-self.A.astype(complex)[None], len(w), axis=0)
             M.reshape(len(w), -1)[:, :: self.n + 1] += 1j * w[:, None]
             try:
@@ -244,6 +288,41 @@ class Response:
                 raise SynthesisError("hinfnorm: sys has a pole on the imaginary axis (singular "
                                      "frequency response); its norm is infinite") from exc
         return _smax_stack(G)
+
+    def top_triple(self, w: list, K: int) -> tuple[int, float, float, float, float]:
+        """Index ``j`` of the largest ``sigma_max(G(j w_j))`` over the ``3 K`` points ``w``, that value
+        and the values at the triple ``i, K + i, 2 K + i`` (``i = j mod K``).
+
+        In the modal case with ``k = min(p, m) >= 4`` (where :func:`_smax_stack` needs an SVD or a
+        Hermitian eigenvalue problem per point) only the points that can hold the maximum get a
+        singular value: ``||G||_F^2 / k <= sigma_max^2 <= ||G||_F^2``, so a point whose squared
+        Frobenius norm is below ``max_j ||G_j||_F^2 / k`` cannot be the maximiser (a resonance
+        usually leaves one or two candidates). The singular values of the candidates and of their
+        triples are computed by :func:`_smax_stack`; if there are many candidates, all points are.
+        For ``k <= 3`` the closed forms over all points cost less than the filter.
+        """
+        k = min(self.p, self.m)
+        N = len(w)
+        if self.modal and self.res is None and k >= 4 and N > _FILTER_MIN:
+            G = (-1j / np.add.outer(w, self.mu)) @ self.Mf
+            G += self.Df
+            Gv = G.view(float)
+            f = np.einsum("ij,ij->i", Gv, Gv).tolist()
+            thr = max(f) * (1.0 - 1e-9) / k
+            cols = sorted({j % K for j, x in enumerate(f) if x >= thr})
+            if len(cols) * 3 <= _FILTER_MAX:
+                idx = cols + [K + i for i in cols] + [2 * K + i for i in cols]
+                g = _smax_stack(G[idx].reshape(len(idx), self.p, self.m)).tolist()
+                c = len(cols)
+                top = max(range(3 * c), key=g.__getitem__)
+                i = top % c
+                return idx[top], g[top], g[i], g[c + i], g[2 * c + i]
+            gs = _smax_stack(G.reshape(N, self.p, self.m))
+        else:
+            gs = self.many(w)
+        top = int(gs.argmax())
+        i = top % K
+        return top, float(gs[top]), float(gs[i]), float(gs[K + i]), float(gs[2 * K + i])
 
     def slope(self, w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``sigma_max`` and its derivative ``Re(u^H dG/dw v)`` at ``w`` (modal form only)."""
@@ -262,11 +341,13 @@ class Response:
             return _smax(self.D)
         M = self.jeye * w
         M -= self.A
-        _, _, X, info = _zgesv(M, self.B, overwrite_a=1)
+        _, _, X, info = _zgesv(M, self.Bc, overwrite_a=1)
         if info != 0:
             raise SynthesisError(f"hinfnorm: sys has a pole at j*{w:.6g} (singular frequency response); "
                                  "its norm is infinite")
-        return _smax(self.C @ X + self.D)
+        G = self.Cc @ X
+        G += self.D
+        return _smax(G)
 
 
 def local_peaks(resp: Response, w0: np.ndarray, width: np.ndarray, steps: int = 12) -> tuple[float, float]:
@@ -304,20 +385,56 @@ def local_peaks(resp: Response, w0: np.ndarray, width: np.ndarray, steps: int = 
     return best_w, best_g
 
 
+def _quartic_min(u: list) -> float | None:
+    """Minimiser ``t`` in [-2, 2] of the quartic through ``(t_k, u_k)``, ``t_k = -2, -1, 0, 1, 2``.
+
+    Coefficients from the central differences ``c1 = (8 (u1 - u-1) - (u2 - u-2)) / 12``, ``c2 = (16 (u1
+    + u-1) - (u2 + u-2) - 30 u0) / 24``, ``c3 = ((u2 - u-2) - 2 (u1 - u-1)) / 12``, ``c4 = ((u2 + u-2)
+    - 4 (u1 + u-1) + 6 u0) / 24``; Newton's method on ``p'(t) = 0`` from the parabola's vertex
+    ``-c1 / (2 c2)``. None if the quartic is not convex there or the iterate leaves [-2, 2].
+    """
+    um2, um1, u0, u1, u2 = u
+    s1, s2 = u1 - um1, u2 - um2
+    a1, a2 = u1 + um1, u2 + um2
+    c1 = (8.0 * s1 - s2) / 12.0
+    c2 = (16.0 * a1 - a2 - 30.0 * u0) / 24.0
+    c3 = (s2 - 2.0 * s1) / 12.0
+    c4 = (a2 - 4.0 * a1 + 6.0 * u0) / 24.0
+    if not c2 > 0.0:
+        return None
+    t = -c1 / (2.0 * c2)
+    for _ in range(4):
+        if not abs(t) <= 2.0:
+            return None
+        d2 = 2.0 * c2 + t * (6.0 * c3 + 12.0 * c4 * t)
+        if not d2 > 0.0:
+            return None
+        step = (c1 + t * (2.0 * c2 + t * (3.0 * c3 + 4.0 * c4 * t))) / d2
+        t -= step
+        if abs(step) <= 1e-12:
+            break
+    return t if abs(t) <= 2.0 else None
+
+
 def _peak(resp: Response, w: list, h: list, tol: float,
           level: float = -1.0) -> tuple[float, float] | None:
-    """Best peak near the points ``w``: three-point parabolas, then successive parabolas around the best.
+    """Best peak near the points ``w``: a three-point parabola at each, then a quartic around the best.
 
-    The ``3 len(w)`` points ``w, w - h, w + h`` are evaluated at once (``h = 0`` or ``w < h``: no
-    parabola); around the best triple the vertex of the parabola through ``1 / sigma^2`` (exact for a
-    single dominant pole) is taken as the centre of a new triple of half-width ``0.03 h``, and so on,
-    until the parabola's maximum promises (or a step gives) less than ``tol / 2`` relative gain, or
-    after :data:`_POLISH_STEPS` steps (each one vectorised evaluation; the last vertex is evaluated
-    alone, exactly). The best point seen is evaluated exactly: returns ``(frequency, exact
-    sigma_max)``, an attained singular value. This only accelerates the level-set iteration (a peak
-    found within ``tol`` of the norm saves a Hamiltonian eigenvalue problem); it never certifies
-    anything. Returns None, without polishing, if no sampled value exceeds ``level`` (step 4 of [1]
-    then stops).
+    Round 1: the ``3 len(w)`` points ``w, w - h, w + h`` are evaluated at once (``h = 0`` or ``w < h``:
+    no parabola); the vertex ``v`` of the parabola through ``u = 1 / sigma^2`` at the best triple
+    (exact for a resonance dominated by one pole ``lam``, where ``1 / |G|^2 ~ ((w - Im lam)^2 + Re
+    lam^2) / |r|^2``) is the centre of round 2, unless the parabola's minimum promises less than
+    ``tol / 2`` relative gain. Round 2: five points ``v + k h2``, ``k = -2..2``, ``h2 = 0.03 h``
+    (one vectorised evaluation) and the minimiser of the quartic through them (:func:`_quartic_min`;
+    its error is O(h2^4) where a parabola's is O(h2^2)), evaluated exactly. Returns ``(frequency,
+    exact sigma_max)`` at the best point found, an attained singular value. This only accelerates the
+    level-set iteration (a peak found within ``tol`` of the norm saves a Hamiltonian eigenvalue
+    problem); it never certifies anything.
+
+    Returns None if no sampled value exceeds ``level`` (step 4 of [1] then stops); a sample within a
+    relative 1e-6 below ``level`` is first re-evaluated exactly (the vectorised evaluation is only
+    accurate to about ``cond(V) eps``, and the 3 x 3 closed form to about ``sqrt(eps)`` at a double
+    largest singular value), so the stopping test does not rest on an approximate value.
 
     Parameters
     ----------
@@ -330,110 +447,98 @@ def _peak(resp: Response, w: list, h: list, tol: float,
     """
     K = len(w)
     h = [hi if 0.0 < hi <= wi else 0.0 for wi, hi in zip(w, h, strict=True)]
-    g = resp.many(np.array(w + [wi - hi for wi, hi in zip(w, h, strict=True)]
-                           + [wi + hi for wi, hi in zip(w, h, strict=True)]))
-    top = int(g.argmax())
-    g_best = float(g[top])
+    pts = w + [wi - hi for wi, hi in zip(w, h, strict=True)] + [wi + hi for wi, hi in zip(w, h, strict=True)]
+    top, g_best, gv, gl, gr = resp.top_triple(pts, K)
     if g_best <= level:
-        return None
-    j, i = divmod(top, K)
+        if g_best <= level * (1.0 - _LEVEL_RECHECK):
+            return None
+        gx = resp.exact(pts[top])
+        return (pts[top], gx) if gx > level else None
+    i = top % K
     wc, hc = w[i], h[i]
-    gv, gl, gr = float(g[i]), float(g[K + i]), float(g[2 * K + i])
-    w_best = wc + (0.0, -hc, hc)[j]
-    for step in range(_POLISH_STEPS + 1):
-        if not (hc > 0 and gv > 0 and gl > 0 and gr > 0):
-            break
-        # parabola through u = 1 / sigma^2, exact near a resonance dominated by one pole lam, where
-        # 1 / |G|^2 ~ ((w - Im lam)^2 + Re lam^2) / |r|^2
-        ul, uv, ur = 1.0 / (gl * gl), 1.0 / (gv * gv), 1.0 / (gr * gr)
-        curv = ul - 2.0 * uv + ur
-        if not curv > 0:
-            break
-        wv = wc + 0.5 * hc * (ul - ur) / curv
-        if abs(wv - wc) > 2.0 * hc:
-            break
-        # the parabola's minimum uv - (ur - ul)^2 / (8 curv): stop if it promises no gain above tol / 2
-        u_min = uv - (ur - ul) ** 2 / (8.0 * curv)
-        if u_min > 0 and 1.0 / math.sqrt(u_min) - g_best <= 0.5 * tol * g_best:
-            break
-        hc *= _SHRINK
-        if step == _POLISH_STEPS or not (0.0 < hc < wv):  # last step: the vertex alone, exactly
-            gx = resp.exact(wv)
-            if gx > g_best:
-                return wv, gx
-            break
-        gv, gl, gr = resp.many(np.array([wv, wv - hc, wv + hc])).tolist()
-        previous = g_best
-        if gv > g_best:
-            w_best, g_best = wv, gv
-        if gl > g_best:
-            w_best, g_best = wv - hc, gl
-        if gr > g_best:
-            w_best, g_best = wv + hc, gr
-        if g_best - previous <= 0.5 * tol * g_best:
-            break
-        wc = wv
+    w_best = pts[top]
+    if not (hc > 0 and gv > 0 and gl > 0 and gr > 0):
+        return w_best, resp.exact(w_best)
+    ul, uv, ur = 1.0 / (gl * gl), 1.0 / (gv * gv), 1.0 / (gr * gr)
+    curv = ul - 2.0 * uv + ur
+    if not curv > 0:
+        return w_best, resp.exact(w_best)
+    wv = wc + 0.5 * hc * (ul - ur) / curv
+    if abs(wv - wc) > 2.0 * hc:
+        return w_best, resp.exact(w_best)
+    # the parabola's minimum uv - (ur - ul)^2 / (8 curv): stop if it promises no gain above tol / 2
+    u_min = uv - (ur - ul) ** 2 / (8.0 * curv)
+    if u_min > 0 and 1.0 / math.sqrt(u_min) - g_best <= 0.5 * tol * g_best:
+        return w_best, resp.exact(w_best)
+    h2 = _SHRINK * hc
+    if not 2.0 * h2 < wv:  # too close to w = 0 for five points: the vertex alone
+        gx = resp.exact(wv)
+        return (wv, gx) if gx > g_best else (w_best, resp.exact(w_best))
+    g5 = resp.many([wv - 2.0 * h2, wv - h2, wv, wv + h2, wv + 2.0 * h2]).tolist()
+    k5 = max(range(5), key=g5.__getitem__)
+    if g5[k5] > g_best:
+        g_best, w_best = g5[k5], wv + (k5 - 2) * h2
+    t = _quartic_min([1.0 / (x * x) for x in g5]) if min(g5) > 0 else None
+    if t is not None:
+        wq = wv + t * h2
+        gx = resp.exact(wq)
+        if gx >= g_best:
+            return wq, gx
     return w_best, resp.exact(w_best)
 
 
 def hamiltonian_factory(A, B, C, D):
-    """Return ``H(gamma)`` of eq. (3) of [1] (``gamma > sigma_max(D)``), shape (2n, 2n)::
+    """Return ``H(gamma)`` of eq. (3) of [1] (``gamma > sigma_max(D)``), shape (2n, 2n), Fortran order::
 
         H = [[A - B R^-1 D' C,   -gamma B R^-1 B'],
              [gamma C' S^-1 C,  -A' + C' D R^-1 B']],   R = D'D - gamma^2 I,  S = DD' - gamma^2 I.
 
-    With the SVD ``D = U Sigma W'`` (singular values ``s_i``, ``s_i = 0`` beyond ``min(p, m)``),
-    ``Bt = B W`` and ``Ct = U' C``, every gamma-dependent block is a sum of rank-one terms with scalar
-    weights ``s_i / (s_i^2 - gamma^2)`` or ``gamma / (s_i^2 - gamma^2)``::
+    It is the Schur complement (eliminating the input and output blocks) of the extended
+    (2n + m + p) Hamiltonian matrix, the even-pencil form of eq. (3) used e.g. by P. Benner, V. Sima
+    and M. Voigt, IEEE Trans. Automat. Control 57(1), 233-238, 2012::
 
-        H(gamma) = [[A, 0], [0, -A']] + P diag(c(gamma)) Q,
+        H = [[A, 0], [0, -A']] - E K^-1 F,   E = [[B, 0], [0, -C']],   F = [[0, B'], [C, 0]],
+        K = [[-gamma I_m, D'], [D, -gamma I_p]],
 
-    ``P`` (2n, k) and ``Q`` (k, 2n) fixed, ``k = 2 min(p, m) + m + p``; a call costs one small matrix
-    product (and ``s_i^2 - gamma^2 = (s_i - gamma)(s_i + gamma)`` stays accurate for gamma close to
-    ``sigma_max(D)``). For ``D = 0``: ``H = [[A, B B' / gamma], [-C' C / gamma, -A']]``. The result is
-    C-ordered; its transpose (Fortran-ordered) has the same eigenvalues.
+    (``K`` is nonsingular for ``gamma > sigma_max(D)``: its eigenvalues are ``-gamma +- sigma_i(D)``
+    and ``-gamma``). The gamma-independent ``E``, ``F`` and ``[[A, 0], [0, -A']]`` are fixed, so a
+    call is one (m + p) x (m + p) LAPACK ``dgesv`` and one BLAS ``dgemm``. For ``D = 0`` (``K = -gamma
+    I``): ``H = [[A, B B' / gamma], [-C' C / gamma, -A']]``.
     """
     n = A.shape[0]
     p, m = D.shape
-    base = np.zeros((2 * n, 2 * n))
+    base = np.zeros((2 * n, 2 * n), order="F")
     base[:n, :n] = A
     base[n:, n:] = -A.T
     if not D.any():
-        Hd = np.zeros((2 * n, 2 * n))
+        Hd = np.zeros((2 * n, 2 * n), order="F")
         Hd[:n, n:] = B @ B.T
         Hd[n:, :n] = -(C.T @ C)
 
         def ham0(gamma: float) -> np.ndarray:
-            return base + Hd * (1.0 / gamma)
+            return base + Hd * (1.0 / gamma)  # Fortran order (both operands are)
 
         return ham0
-    U, sv, Wt, info = _dgesdd(D)
-    if info != 0:  # pragma: no cover - gesdd convergence failure
-        U, sv, Wt = np.linalg.svd(D)
-    r = len(sv)
-    Bt, Ct = B @ Wt.T, U.T @ C  # (n, m), (p, n)
-    k = 2 * r + m + p
-    P = np.zeros((2 * n, k))
-    Q = np.zeros((k, 2 * n))
-    # rows/columns: [TL: i < r | TR: i < m | BL: i < p | BR: i < r]
-    P[:n, :r] = Bt[:, :r]
-    P[:n, r:r + m] = Bt
-    P[n:, r + m:r + m + p] = Ct.T
-    P[n:, r + m + p:] = Ct[:r].T
-    Q[:r, :n] = Ct[:r]
-    Q[r:r + m, n:] = Bt.T
-    Q[r + m:r + m + p, :n] = Ct
-    Q[r + m + p:, n:] = Bt[:, :r].T
-    s = sv.tolist()
-    s_m = s + [0.0] * (m - r)
-    s_p = s + [0.0] * (p - r)
+    q = m + p
+    E = np.zeros((2 * n, q), order="F")
+    E[:n, :m] = B
+    E[n:, m:] = -C.T
+    F = np.zeros((q, 2 * n), order="F")
+    F[:m, n:] = B.T
+    F[m:, :n] = C
+    K0 = np.zeros((q, q), order="F")
+    K0[:m, m:] = D.T
+    K0[m:, :m] = D
+    diag = slice(None, None, q + 1)
 
     def ham(gamma: float) -> np.ndarray:
-        c = [-si / ((si - gamma) * (si + gamma)) for si in s]
-        c += [-gamma / ((si - gamma) * (si + gamma)) for si in s_m]
-        c += [gamma / ((si - gamma) * (si + gamma)) for si in s_p]
-        c += [si / ((si - gamma) * (si + gamma)) for si in s]
-        return base + (P * c) @ Q
+        K = K0.copy(order="F")
+        K.flat[diag] = -gamma
+        _, _, X, info = _dgesv(K, F, overwrite_a=1)
+        if info != 0:
+            raise SynthesisError(f"hinfnorm: gamma = {gamma:.6g} is a singular value of D (the extended "
+                                 "Hamiltonian is singular)")
+        return _dgemm(-1.0, E, X, 1.0, base)
 
     return ham
 
@@ -449,7 +554,7 @@ def imag_axis_frequencies(H: np.ndarray, scale: float | None = None, overwrite: 
     ``overwrite`` lets LAPACK destroy ``H``.
     """
     if scale is None:
-        scale = float(np.abs(H).sum(axis=0).max())
+        scale = _dlange("1", H)
     Hf = H.T if H.flags.c_contiguous else H
     wr, wi, _, _, info = _dgeev(Hf, compute_vl=0, compute_vr=0, overwrite_a=1 if overwrite else 0)
     if info != 0:
@@ -522,7 +627,7 @@ def level_set(A, B, C, D, tol: float, lam, V) -> tuple[float, float, float, floa
         iterations += 1
         H = ham(gamma)
         if scale is None:  # ||H||_1 at the first level (changes little with gamma)
-            scale = float(np.abs(H).sum(axis=0).max())
+            scale = _dlange("1", H)
         w = imag_axis_frequencies(H, scale, overwrite=True)
         if w.size == 0:  # Step 3: no imaginary eigenvalue -> gamma is an upper bound
             return gamma_lb, w_peak, gamma_lb, gamma, iterations

@@ -164,9 +164,11 @@ def _validated(sys: Any, name: str) -> tuple[control.StateSpace, list[np.ndarray
         )
     mats = [np.asarray(out.A, dtype=float), np.asarray(out.B, dtype=float),
             np.asarray(out.C, dtype=float), np.asarray(out.D, dtype=float)]
-    for key, mat in zip("ABCD", mats, strict=True):
-        if not np.isfinite(mat).all():
-            raise SynthesisError(f"{name}.{key} has non-finite entries (nan or inf)")
+    # one check of all entries (cheap for small systems); the per-matrix loop only names the culprit
+    if not np.isfinite(np.concatenate([mat.ravel() for mat in mats])).all():
+        for key, mat in zip("ABCD", mats, strict=True):
+            if not np.isfinite(mat).all():
+                raise SynthesisError(f"{name}.{key} has non-finite entries (nan or inf)")
     return out, mats
 
 
@@ -309,7 +311,7 @@ def hinfnorm(sys: Any, *, tol: float = 1e-10, linf: bool = False) -> NormResult:
     A, B, C = _balance(A, B, C)
     lam, V = _eig_real(A, vectors=True)
     # fast path: every pole strictly in the left half plane (the common, stable case)
-    if dt == 0 and not bool((lam.real < -1e-12 * np.maximum(1.0, np.abs(lam))).all()):
+    if dt == 0 and not all(z.real < -1e-12 * max(1.0, abs(z)) for z in lam.tolist()):
         on_axis = np.abs(lam.real) <= 1e-12 * np.maximum(1.0, np.abs(lam))
         if np.any(on_axis):
             raise SynthesisError(
