@@ -8,6 +8,13 @@ diagonal congruence, bounds the floating-point error of the assembly and require
 eigenvalue of ``-M`` (and of ``X``) to exceed that bound. JSON certificates carry a SHA-256 digest of
 their content; :func:`verify_json` rejects one whose content (gamma, a matrix, ...) was changed.
 
+A certificate may also carry a coordinate change ``x = W z`` (``S ~ W^-1``, JSON version 2, key
+``transform``): ``X`` is then the decision matrix ``X_b`` of ``z`` and the LMI of the stored
+``(A, B, C, D)`` is proven for ``X = S' X_b S`` through the congruence ``diag(W, I, I)``, assembled in
+exact integer arithmetic (:mod:`synthesis.certify_coords`; ``method="kalman"`` / ``"balanced"`` of
+:func:`bounded_real_certificate`, also its last fallbacks). :func:`certify_upper_bound` certifies the
+smallest verified back-off of a requested bound and records the request in the metadata.
+
 The certificates serve the paper's section 5 criteria: eq. (18) ``||V_hf T||_inf < 1`` and eq. (20)
 ``||[V_hf T; rho V_lf S]||_inf < 1`` are certified with ``bounded_real_certificate(sys, 1.0)``.
 """
@@ -199,8 +206,12 @@ class Certificate:
         integer arithmetic (no rounding of ``S W``, ``S A W``, ...); ``E`` bounds only its final
         rounding to long double. The remaining terms are those of :meth:`_margins`.
         """
-        N_ld, E, Xt_ld, Ex = exact_transformed_lmi(self.kind, self.A, self.B, self.C, self.D, self.S, self.W,
-                                                   self.X, self.gamma)
+        try:
+            N_ld, E, Xt_ld, Ex = exact_transformed_lmi(self.kind, self.A, self.B, self.C, self.D, self.S,
+                                                       self.W, self.X, self.gamma)
+        except (OverflowError, SynthesisError):  # entries beyond the double range: not a proof
+            nan = math.nan
+            return nan, nan, nan, nan, nan, nan
         M = N_ld.astype(float)
         raw_lmi = float(np.linalg.eigvalsh(-M)[0])
         d = _jacobi(M)

@@ -1,10 +1,11 @@
-"""Certificates in better coordinates: congruence-transformed bounded-real LMIs and Kalman coordinates.
+"""Certificates in better coordinates: congruence-transformed bounded-real LMIs, Kalman and balanced coordinates.
 
-A bounded-real certificate ``X`` of a badly scaled, (nearly) non-minimal realisation cannot be stored in
-the caller's coordinates: with uncontrollable modes coupled into the rest, ``X`` needs a dynamic range
-(``cond X`` ~ 1e13 and more) that rounding in the rotated original coordinates destroys (the
-eq. (18)/(20) DOB loops of the reference paper, section 5: the lifted ``X`` had ``lambda_min(X) < 0`` in
-double precision). A certificate may therefore carry two matrices ``S`` and ``W`` (``S ~ W^-1``, neither
+A bounded-real certificate ``X`` of a badly scaled, (nearly) non-minimal or stiff realisation often cannot
+be stored in the caller's coordinates: with uncontrollable modes coupled into the rest, ``X`` needs a
+dynamic range (``cond X`` ~ 1e13 and more) that rounding in the caller's coordinates destroys (the
+eq. (18)/(20) DOB loops of the reference paper, section 5, where the plain lifted ``X`` missed the
+verification margin; the stiff S&P Ex. 2.11 mixed-sensitivity loop, poles from -2.4e5 to -1e-3).
+A certificate may therefore carry two matrices ``S`` and ``W`` (``S ~ W^-1``, neither
 needs to be exact) and the decision matrix ``X_b`` of the coordinates ``x = W z``. It proves the
 bounded-real lemma for the ORIGINAL ``(A, B, C, D)`` with ``X = S' X_b S`` by the congruence
 ``diag(W, I, I)``::
@@ -32,11 +33,13 @@ bounds of ``S A W`` (N. J. Higham, *Accuracy and Stability of Numerical Algorith
 eq. (3.13)) failed on the DOB loops: the bound ``u |S||A||W|`` times the large uncontrollable block of
 ``X_b`` (~1e11) exceeded the margin by two orders of magnitude.
 
-Coordinates used here (:func:`kalman_coordinates`): a power-of-two diagonal balancing of ``A`` and an
+Coordinates used here: (i) :func:`kalman_coordinates`: a power-of-two diagonal balancing of ``A`` and an
 orthogonal Kalman (staircase) decomposition into observable-and-controllable, controllable-unobservable and
 uncontrollable parts (K. Zhou, J. C. Doyle and K. Glover, *Robust and Optimal Control*, 1996, section
 3.8); :func:`lift_minimal_x` extends an ``X_m`` of the minimal part block-diagonally (Schur complement,
-Zhou-Doyle-Glover Lemma 2.14): ``X_b = diag(X_m, k_n P_n, Y_u)``.
+Zhou-Doyle-Glover Lemma 2.14): ``X_b = diag(X_m, k_n P_n, Y_u)``. (ii) :func:`balanced_coordinates`: the
+square-root balanced realisation (stiff loops), with candidates computed on
+:func:`accurate_transformed_system`. Candidate construction is heuristic; only the exact check proves.
 """
 
 from __future__ import annotations

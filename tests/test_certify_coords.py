@@ -461,3 +461,15 @@ def test_analysis_criteria_certify_the_dob_loop(dob_cert):
         assert res.certified and verify_json(cert.to_json()).passed and cert.gamma == 1.0
         for name in ("A", "B", "C", "D"):
             assert np.array_equal(getattr(cert, name), np.asarray(getattr(res.system, name), float))
+
+
+def test_out_of_range_products_are_not_a_proof(case):
+    from dataclasses import replace
+
+    _, cert = case
+    huge = cert.A.copy()
+    huge[0, :] = 1.5e308  # S A W leaves the double range: must fail cleanly, not raise
+    with pytest.raises(OverflowError):
+        exact_transformed_lmi(cert.kind, huge, cert.B, cert.C, cert.D, cert.S, cert.W, cert.X, cert.gamma)
+    res = replace(cert, A=huge, margin_lmi=float("nan"), margin_x=float("nan")).verify()
+    assert not res.passed and res.reasons
