@@ -64,6 +64,8 @@ _PY_MAX_STACK3 = 10
 # _FILTER_MAX points (candidates and their triples) remain
 _FILTER_MIN = 9
 _FILTER_MAX = 12
+# step 4 evaluates a single interval narrower than this (relative to its midpoint) at the midpoint only
+_TINY_INTERVAL = 1e-6
 # samples this close below the level (relative) are re-evaluated exactly before the iteration stops
 _LEVEL_RECHECK = 1e-6
 # half-width of the parabola at a pole candidate, relative to |Re lam|
@@ -635,21 +637,31 @@ def level_set(A, B, C, D, tol: float, lam, V) -> tuple[float, float, float, floa
         # union of such intervals), each polished by a parabola of half-width a quarter interval
         if w.size == 1:
             wk, gk = w[0], resp.exact(float(w[0]))
-        elif refine:
-            mids = 0.5 * (w[:-1] + w[1:])
-            gm = resp.many(mids)
-            k = int(np.argmax(gm))
-            wk = float(mids[k])
-            if gm[k] > gamma:
-                wk, _ = local_peaks(resp, np.array([wk]), np.array([0.25 * (w[k + 1] - w[k])]))
-            gk = resp.exact(wk)
         else:
             wl = w.tolist()
-            found = _peak(resp, [0.5 * (a + b) for a, b in zip(wl[:-1], wl[1:], strict=True)],
-                          [0.25 * (b - a) for a, b in zip(wl[:-1], wl[1:], strict=True)], tol, level=gamma)
-            if found is None:  # no midpoint (nor its neighbours) above the level: see below
+            # no singular value crosses gamma between consecutive crossings, so sigma_max - gamma has
+            # one sign on each interval ([2]): one containing w_peak, where sigma_max = gamma_lb <
+            # gamma, lies below the level and needs no evaluation (the usual case once the peak is
+            # polished: the near-axis pair of eigenvalues that split off j w_peak)
+            ivals = [(a, b) for a, b in zip(wl[:-1], wl[1:], strict=True) if not a < w_peak < b]
+            if not ivals:
                 return gamma_lb, w_peak, gamma_lb, gamma, iterations
-            wk, gk = found
+            mids = [0.5 * (a + b) for a, b in ivals]
+            if refine:
+                gm = resp.many(mids)
+                k = int(np.argmax(gm))
+                wk = mids[k]
+                if gm[k] > gamma:
+                    wk, _ = local_peaks(resp, np.array([wk]), np.array([0.25 * (ivals[k][1] - ivals[k][0])]))
+                gk = resp.exact(wk)
+            elif len(ivals) == 1 and ivals[0][1] - ivals[0][0] <= _TINY_INTERVAL * mids[0]:
+                wk = mids[0]  # a parabola inside a negligible interval gains nothing: the midpoint, exactly
+                gk = resp.exact(wk)
+            else:
+                found = _peak(resp, mids, [0.25 * (b - a) for a, b in ivals], tol, level=gamma)
+                if found is None:  # no midpoint (nor its neighbours) above the level: see below
+                    return gamma_lb, w_peak, gamma_lb, gamma, iterations
+                wk, gk = found
         if gk > gamma_lb:
             improved = gk > gamma
             gamma_lb, w_peak = gk, float(wk)
