@@ -234,6 +234,20 @@ def _lmax3(M: np.ndarray) -> np.ndarray:
     return q + 2.0 * p * np.cos(np.arccos(r) * (1.0 / 3.0))
 
 
+_JEYE: dict[int, np.ndarray] = {}
+
+
+def _jeye(n: int) -> np.ndarray:
+    """``j I_n`` (read-only, one per size: a constant, not a result cache)."""
+    M = _JEYE.get(n)
+    if M is None:
+        M = np.eye(n) * 1j
+        M.setflags(write=False)
+        if len(_JEYE) < 64:
+            _JEYE[n] = M
+    return M
+
+
 class Response:
     """Largest singular value of ``G(j w) = C (j w I - A)^-1 B + D`` at many frequencies.
 
@@ -251,7 +265,7 @@ class Response:
         self.lam = lam
         self.modal = False
         self.res = None
-        self.jeye = np.eye(n) * 1j
+        self.jeye = _jeye(n)
         self.Bc = B.astype(complex, order="F")  # zgesv's right-hand side, converted once
         self.Cc = C.astype(complex)
         if V is not None:
@@ -261,7 +275,7 @@ class Response:
                 rcond, info2 = _zgecon(lu, math.sqrt(n))
                 if info2 == 0 and rcond * _MODAL_COND > 1.0:
                     self.modal = True
-                    self.CV = CV = C @ V
+                    self.CV = CV = self.Cc @ V
                     self.VB = VB
                     self.mu = lam * 1j  # 1 / (j w - lam) = -j / (w + mu)
                     if p == m == 1:  # SISO: residues (C v_i) (V^-1 B)_i
@@ -505,32 +519,31 @@ def hamiltonian_factory(A, B, C, D):
     (``K`` is nonsingular for ``gamma > sigma_max(D)``: its eigenvalues are ``-gamma +- sigma_i(D)``
     and ``-gamma``). The gamma-independent ``E``, ``F`` and ``[[A, 0], [0, -A']]`` are fixed, so a
     call is one (m + p) x (m + p) LAPACK ``dgesv`` and one BLAS ``dgemm``. For ``D = 0`` (``K = -gamma
-    I``): ``H = [[A, B B' / gamma], [-C' C / gamma, -A']]``.
+    I``) the ``dgemm`` alone: ``H = [[A, 0], [0, -A']] + E F / gamma = [[A, B B' / gamma], [-C' C /
+    gamma, -A']]``.
     """
     n = A.shape[0]
     p, m = D.shape
-    base = np.zeros((2 * n, 2 * n), order="F")
-    base[:n, :n] = A
-    base[n:, n:] = -A.T
+    q = m + p
+    # Z = [base | E] and W = [F | K0], each block a Fortran-contiguous column range (no copies below)
+    Z = np.zeros((2 * n, 2 * n + q), order="F")
+    Z[:n, :n] = A
+    np.negative(A.T, out=Z[n:, n:2 * n])
+    Z[:n, 2 * n:2 * n + m] = B
+    np.negative(C.T, out=Z[n:, 2 * n + m:])
+    W = np.zeros((q, 2 * n + q), order="F")
+    W[:m, n:2 * n] = B.T
+    W[m:, :n] = C
+    base, E, F = Z[:, :2 * n], Z[:, 2 * n:], W[:, :2 * n]
     if not D.any():
-        Hd = np.zeros((2 * n, 2 * n), order="F")
-        Hd[:n, n:] = B @ B.T
-        Hd[n:, :n] = -(C.T @ C)
 
         def ham0(gamma: float) -> np.ndarray:
-            return base + Hd * (1.0 / gamma)  # Fortran order (both operands are)
+            return _dgemm(1.0 / gamma, E, F, 1.0, base)  # K = -gamma I
 
         return ham0
-    q = m + p
-    E = np.zeros((2 * n, q), order="F")
-    E[:n, :m] = B
-    E[n:, m:] = -C.T
-    F = np.zeros((q, 2 * n), order="F")
-    F[:m, n:] = B.T
-    F[m:, :n] = C
-    K0 = np.zeros((q, q), order="F")
-    K0[:m, m:] = D.T
-    K0[m:, :m] = D
+    W[:m, 2 * n + m:] = D.T
+    W[m:, 2 * n:2 * n + m] = D
+    K0 = W[:, 2 * n:]
     diag = slice(None, None, q + 1)
 
     def ham(gamma: float) -> np.ndarray:
@@ -545,7 +558,7 @@ def hamiltonian_factory(A, B, C, D):
     return ham
 
 
-def imag_axis_frequencies(H: np.ndarray, scale: float | None = None, overwrite: bool = False) -> np.ndarray:
+def imag_axis_frequencies(H: np.ndarray, scale: float | None = None, overwrite: bool = False) -> list[float]:
     """Sorted non-negative frequencies ``w`` of eigenvalues ``j w`` of ``H`` (numerically on the axis).
 
     An eigenvalue counts as imaginary when ``|Re lambda| < 1e-6 * max(|lambda|, 1e-6 ||H||_1)``; the
@@ -567,9 +580,9 @@ def imag_axis_frequencies(H: np.ndarray, scale: float | None = None, overwrite: 
         out = [y for x, y in zip(wr.tolist(), wi.tolist(), strict=True)
                if y >= 0 and abs(x) < 1e-6 * max(math.hypot(x, y), floor)]
         out.sort()
-        return np.array(out)
+        return out
     on = (np.abs(wr) < 1e-6 * np.maximum(np.hypot(wr, wi), floor)) & (wi >= 0)
-    return np.sort(wi[on])
+    return np.sort(wi[on]).tolist()
 
 
 def level_set(A, B, C, D, tol: float, lam, V) -> tuple[float, float, float, float, int]:
@@ -630,15 +643,15 @@ def level_set(A, B, C, D, tol: float, lam, V) -> tuple[float, float, float, floa
         H = ham(gamma)
         if scale is None:  # ||H||_1 at the first level (changes little with gamma)
             scale = _dlange("1", H)
-        w = imag_axis_frequencies(H, scale, overwrite=True)
-        if w.size == 0:  # Step 3: no imaginary eigenvalue -> gamma is an upper bound
+        wl = imag_axis_frequencies(H, scale, overwrite=True)
+        if not wl:  # Step 3: no imaginary eigenvalue -> gamma is an upper bound
             return gamma_lb, w_peak, gamma_lb, gamma, iterations
         # Step 4: midpoints of consecutive crossings, eq. (9) ([2]: the set {sigma_max > gamma} is a
         # union of such intervals), each polished by a parabola of half-width a quarter interval
-        if w.size == 1:
-            wk, gk = w[0], resp.exact(float(w[0]))
+        if len(wl) == 1:
+            wk = wl[0]
+            gk = resp.exact(wk)
         else:
-            wl = w.tolist()
             # no singular value crosses gamma between consecutive crossings, so sigma_max - gamma has
             # one sign on each interval ([2]): one containing w_peak, where sigma_max = gamma_lb <
             # gamma, lies below the level and needs no evaluation (the usual case once the peak is
