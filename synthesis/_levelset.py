@@ -72,6 +72,11 @@ _LEVEL_RECHECK = 1e-6
 _CAND_WIDTH = 0.25
 # half-width of the second (five-point) round of :func:`_peak`, relative to the first
 _SHRINK = 0.03
+# ... and at least this fraction of the first vertex's shift from its centre (a large shift means a
+# poor first parabola, i.e. a broad peak)
+_SHIFT_SPAN = 0.25
+# a quartic maximiser further than this many spacings from the centre gets a second five-point round
+_RETRY_T = 0.75
 # Hamiltonians up to this order have their eigenvalues screened in plain Python (cheaper than NumPy calls)
 _SCREEN_PY_MAX = 48
 
@@ -419,7 +424,7 @@ def _quartic_min(u: list) -> float | None:
     if not c2 > 0.0:
         return None
     t = -c1 / (2.0 * c2)
-    for _ in range(4):
+    for _ in range(6):
         if not abs(t) <= 2.0:
             return None
         d2 = 2.0 * c2 + t * (6.0 * c3 + 12.0 * c4 * t)
@@ -440,10 +445,13 @@ def _peak(resp: Response, w: list, h: list, tol: float,
     no parabola); the vertex ``v`` of the parabola through ``u = 1 / sigma^2`` at the best triple
     (exact for a resonance dominated by one pole ``lam``, where ``1 / |G|^2 ~ ((w - Im lam)^2 + Re
     lam^2) / |r|^2``) is the centre of round 2, unless the parabola's minimum promises less than
-    ``tol / 2`` relative gain. Round 2: five points ``v + k h2``, ``k = -2..2``, ``h2 = 0.03 h``
-    (one vectorised evaluation) and the minimiser of the quartic through them (:func:`_quartic_min`;
-    its error is O(h2^4) where a parabola's is O(h2^2)), evaluated exactly. Returns ``(frequency,
-    exact sigma_max)`` at the best point found, an attained singular value. This only accelerates the
+    ``tol / 2`` relative gain. Round 2: five points ``v + k h2``, ``k = -2..2``, ``h2 = max(0.03 h,
+    |v - w_i| / 4)`` (one vectorised evaluation; a large first shift ``|v - w_i|`` means a broad peak
+    and a poor first parabola) and the maximiser of ``sigma`` from the quartic through ``u`` at them
+    (:func:`_quartic_min`; its error is O(h2^4) where a parabola's is O(h2^2)), evaluated exactly. If
+    that maximiser is more than 0.75 spacings from the centre (or there is none), one more five-point
+    round around it with half the spacing (or around the best sample). Returns ``(frequency, exact
+    sigma_max)`` at the best point found, an attained singular value. This only accelerates the
     level-set iteration (a peak found within ``tol`` of the norm saves a Hamiltonian eigenvalue
     problem); it never certifies anything.
 
@@ -486,20 +494,27 @@ def _peak(resp: Response, w: list, h: list, tol: float,
     u_min = uv - (ur - ul) ** 2 / (8.0 * curv)
     if u_min > 0 and 1.0 / math.sqrt(u_min) - g_best <= 0.5 * tol * g_best:
         return w_best, resp.exact(w_best)
-    h2 = _SHRINK * hc
-    if not 2.0 * h2 < wv:  # too close to w = 0 for five points: the vertex alone
-        gx = resp.exact(wv)
-        return (wv, gx) if gx > g_best else (w_best, resp.exact(w_best))
-    g5 = resp.many([wv - 2.0 * h2, wv - h2, wv, wv + h2, wv + 2.0 * h2]).tolist()
-    k5 = max(range(5), key=g5.__getitem__)
-    if g5[k5] > g_best:
-        g_best, w_best = g5[k5], wv + (k5 - 2) * h2
-    t = _quartic_min([1.0 / (x * x) for x in g5]) if min(g5) > 0 else None
-    if t is not None:
-        wq = wv + t * h2
-        gx = resp.exact(wq)
-        if gx >= g_best:
-            return wq, gx
+    h2 = max(_SHRINK * hc, _SHIFT_SPAN * abs(wv - wc))
+    for attempt in range(2):
+        if not 2.0 * h2 < wv:  # too close to w = 0 for five points: the vertex alone
+            gx = resp.exact(wv)
+            return (wv, gx) if gx > g_best else (w_best, resp.exact(w_best))
+        g5 = resp.many([wv - 2.0 * h2, wv - h2, wv, wv + h2, wv + 2.0 * h2]).tolist()
+        k5 = max(range(5), key=g5.__getitem__)
+        if g5[k5] > g_best:
+            g_best, w_best = g5[k5], wv + (k5 - 2) * h2
+        t = _quartic_min([1.0 / (x * x) for x in g5]) if min(g5) > 0 else None
+        if attempt == 0 and (t is None or abs(t) > _RETRY_T):
+            # the maximiser is far from the centre (or outside the five points): one more round,
+            # around the quartic's maximiser with half the spacing, or around the best sample
+            wv, h2 = (wv + t * h2, 0.5 * h2) if t is not None else (wv + (k5 - 2) * h2, h2)
+            continue
+        if t is not None:
+            wq = wv + t * h2
+            gx = resp.exact(wq)
+            if gx >= g_best:
+                return wq, gx
+        break
     return w_best, resp.exact(w_best)
 
 

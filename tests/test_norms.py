@@ -344,7 +344,7 @@ def test_sigma_max_formulas_against_numpy_svd():
 
 @pytest.mark.parametrize("n", [1, 3, 6, 10, 11, 17])
 def test_eig_real_both_lapack_paths(n):
-    # n <= 10: zgeev on the complexified matrix; n > 10: dgeev with unpacked real eigenvectors
+    # n <= 6: zgeev on the complexified matrix; n > 6: dgeev with unpacked real eigenvectors
     from synthesis._levelset import eig_real
 
     rng = np.random.default_rng(n)
