@@ -317,7 +317,9 @@ def _certificate_below_one(system: control.StateSpace, criterion: str) -> tuple[
     try:
         # the same construction stored in Kalman coordinates (x = W z, X = S' X_b S): proves the LMI for
         # G's own (A, B, C, D) by a congruence, verified in exact arithmetic (synthesis.certify_coords)
-        cert = bounded_real_certificate(system, 1.0, method="kalman", fallback=False,
+        # margin 1e-10 as lifted_certificate and Certificate.verify's default; the exact assembly's
+        # error bound is ~3e-13 on these loops
+        cert = bounded_real_certificate(system, 1.0, method="kalman", fallback=False, margin=1e-10,
                                         metadata={"criterion": criterion, "claim": direct_claim})
         info.update({"proof": "direct", "coordinates": "kalman", "certified_order": n, "delta": 0.0,
                      "gamma": 1.0, "kalman_sizes": list(cert.metadata.get("kalman_sizes", [])),

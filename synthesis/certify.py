@@ -55,6 +55,8 @@ __all__ = [
 #: ``method="auto"`` of :func:`bounded_real_certificate` solves the SDP up to this many states
 AUTO_SDP_MAX_STATES = 24
 _METHODS = ("auto", "sdp", "riccati", "kalman", "balanced")
+#: the Kalman-coordinate certificate tries the SDP on the minimal part up to this many states
+KALMAN_SDP_MAX_STATES = 40
 
 FORMAT = "synthesis.certificate"
 VERSION = 1
@@ -653,7 +655,8 @@ def _kalman_certificate(kind, A, B, C, D, gamma, dt, norm, meta, margin, solver=
                         solver_options=None):
     """Transformed certificate in Kalman coordinates (:mod:`synthesis.certify_coords`), else None.
 
-    ``X_m`` of the minimal block (strict Riccati at margins ``10 margin`` and ``margin``, then the SDP)
+    ``X_m`` of the minimal block (strict Riccati at margins ``10 margin`` and ``margin``, then the SDP up
+    to :data:`KALMAN_SDP_MAX_STATES` states)
     lifted block-diagonally (:func:`synthesis.certify_coords.lift_minimal_x`); the certificate stores the
     caller's ``(A, B, C, D)``, the transform ``S, W`` and ``X_b``, and is verified exactly
     (:func:`synthesis.certify_coords.exact_transformed_lmi`). Candidates are screened first by the
@@ -678,13 +681,17 @@ def _kalman_certificate(kind, A, B, C, D, gamma, dt, norm, meta, margin, solver=
             yield np.zeros((0, 0)), "static"
             return
         Gm = control.ss(Ah[:nm, :nm], Bh[:nm], Ch[:, :nm], D)
-        tries = [("riccati", 10.0 * margin), ("riccati", margin)]
-        if nm <= AUTO_SDP_MAX_STATES:
-            tries.append(("sdp", margin))
-        for meth, mg in tries:
+        opts = dict(solver_options or {})
+        tries = [("riccati", 10.0 * margin, {}), ("riccati", margin, {})]
+        if nm <= KALMAN_SDP_MAX_STATES:
+            # the most central SDP solution lifts far better than the (near-boundary) Riccati one
+            # (~3 s at 31 states); last, as it costs more than everything else here. An inaccurate
+            # solver point is acceptable: the inner and the lifted certificates are verified anyway
+            tries.append(("sdp", margin, {**opts, "accept_inaccurate": True}))
+        for meth, mg, extra in tries:
             try:
                 inner = bounded_real_certificate(Gm, gamma, margin=mg, method=meth, fallback=False,
-                                                 solver=solver, **(solver_options or {}))
+                                                 solver=solver, **extra)
             except SynthesisError:  # InfeasibleError / SolverError derive from it
                 continue
             yield inner.X, f"{meth}: {inner.status}"

@@ -240,6 +240,28 @@ def lift_minimal_x(Ah, Bh, Ch, D, gamma: float, Xm, sizes) -> Iterator[np.ndarra
             Ninv = np.linalg.inv(N)
         except np.linalg.LinAlgError:
             continue
+        # the Schur complement of the uncontrollable block is the Riccati expression
+        #   A_uu' Y + Y A_uu + (K0 + Y F) R (K0 + Y F)',  R = -N^-1 > 0,
+        # K0 = [(X_c A_cu)', 0, C_u'], F = [A_uc, B_u, 0] (rounding-level, but Y may be large):
+        # its stabilising solution with "+ f s I" makes it -f s I exactly (first the ARE, then a few
+        # fixed-point steps of the Lyapunov form as a fallback)
+        R = -0.5 * (Ninv + Ninv.T)
+        K0 = np.hstack([(Xc @ Ah[:nc, nc:]).T, np.zeros((n - nc, Bh.shape[1])), Ch[:, nc:].T])
+        F = np.hstack([Ah[nc:, :nc], Bh[nc:], np.zeros((n - nc, p))])
+        H0 = K0 @ R @ K0.T
+        s0 = max(float(np.linalg.norm(H0, 2)), 1e-300)
+        wr, Vr = np.linalg.eigh(R)
+        Rh = Vr * np.sqrt(np.maximum(wr, 0.0))[None, :]
+        At = Au + F @ R @ K0.T
+        for f in (1.0, 0.1, 1e-2, 1e-3, 1e-4):
+            try:
+                with np.errstate(all="ignore"):
+                    Y = sla.solve_continuous_are(At, F @ Rh, H0 + f * s0 * np.eye(n - nc),
+                                                 -np.eye(Rh.shape[1]))
+            except (np.linalg.LinAlgError, ValueError):
+                continue
+            if np.all(np.isfinite(Y)):
+                yield sla.block_diag(Xc, 0.5 * (Y + Y.T))
         for f in (1e-2, 1.0, 1e-4):
             Y = np.zeros((n - nc, n - nc))
             for _ in range(4):

@@ -473,3 +473,27 @@ def test_out_of_range_products_are_not_a_proof(case):
         exact_transformed_lmi(cert.kind, huge, cert.B, cert.C, cert.D, cert.S, cert.W, cert.X, cert.gamma)
     res = replace(cert, A=huge, margin_lmi=float("nan"), margin_x=float("nan")).verify()
     assert not res.passed and res.reasons
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("airframe", ["hex_x.toml", "octa_x.toml"])
+def test_dob_certificates_are_direct_for_other_airframes(airframe):
+    """The hexa- and octorotor DOB loops (42 and 46 states with the eq. (20) weights): direct proofs too."""
+    from conftest import AIRFRAMES
+
+    from mheli_sym.airframe import load_airframe
+    from mheli_sym.designs import certify_design
+    from mheli_sym.designs_dob import design_dob
+    from mheli_sym.model import UniversalModel
+
+    model = UniversalModel(load_airframe(AIRFRAMES / airframe))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", UserWarning)
+        dobd = design_dob(model, op=model.trim_hover())
+    res = certify_design(dobd)
+    assert res.certified and res.verified
+    for key, crit in (("eq18", res.robust_stability), ("eq20", res.mixed_sensitivity)):
+        info, cert = res.certificate_info[key], res.certificates[key]
+        assert info["proof"] == "direct" and info["delta"] == 0.0, info
+        assert np.array_equal(cert.A, np.asarray(crit.system.A, float)) and cert.gamma == 1.0
+        assert verify_json(cert.to_json()).passed
