@@ -64,6 +64,8 @@ _PY_MAX_STACK3 = 10
 # _FILTER_MAX points (candidates and their triples) remain
 _FILTER_MIN = 9
 _FILTER_MAX = 12
+# step 4 also tries the geometric mean of intervals [a, b] with b > 4 a
+_GEOMETRIC_RATIO = 4.0
 # step 4 evaluates a single interval narrower than this (relative to its midpoint) at the midpoint only
 _TINY_INTERVAL = 1e-6
 # samples this close below the level (relative) are re-evaluated exactly before the iteration stops
@@ -636,14 +638,23 @@ def level_set(A, B, C, D, tol: float, lam, V) -> tuple[float, float, float, floa
         w_peak, _ = local_peaks(resp, w0, np.abs(lam[near].real))
         gamma_lb = resp.exact(w_peak)
     else:
-        # candidates 0, |lam_i| and Im lam_i (one pole of each conjugate pair), each with a parabola of
-        # half-width |Re lam_i| / 4
+        # candidates 0, Im lam_i (one pole of each conjugate pair; |lam_i| too if it lies outside the
+        # parabola around Im lam_i) and |lam_i| of real poles, each with a parabola of half-width
+        # |Re lam_i| / 4
         cw, ch = [0.0], [0.0]
         for z in lam.tolist():
-            if z.imag >= 0.0:
+            if z.imag > 0.0:
                 hz = _CAND_WIDTH * abs(z.real)
-                cw += [abs(z), z.imag]
-                ch += [hz, hz]
+                # |lam| lies within the parabola around Im lam unless the pole is well damped
+                if abs(z) - z.imag > hz:
+                    cw += [abs(z), z.imag]
+                    ch += [hz, hz]
+                else:
+                    cw.append(z.imag)
+                    ch.append(hz)
+            elif z.imag == 0.0:  # real pole: its corner frequency (Im lam = 0 is the first candidate)
+                cw.append(abs(z.real))
+                ch.append(_CAND_WIDTH * abs(z.real))
         w_peak, gamma_lb = _peak(resp, cw, ch, tol)  # type: ignore[misc]  # level < 0: never None
     if sig_d >= gamma_lb:
         gamma_lb, w_peak = sig_d, math.inf
@@ -674,19 +685,29 @@ def level_set(A, B, C, D, tol: float, lam, V) -> tuple[float, float, float, floa
             ivals = [(a, b) for a, b in zip(wl[:-1], wl[1:], strict=True) if not a < w_peak < b]
             if not ivals:
                 return gamma_lb, w_peak, gamma_lb, gamma, iterations
-            mids = [0.5 * (a + b) for a, b in ivals]
+            # eq. (9)'s arithmetic midpoints and, for an interval wide on a log scale, its geometric
+            # mean too (any interior point decides the sign; e.g. after the lower bound sigma_max(D)
+            # the upper crossing can be decades above the peak, where halving gains a bit per iteration)
+            mids, halfs = [], []
+            for a, b in ivals:
+                mids.append(0.5 * (a + b))
+                halfs.append(0.25 * (b - a))
+                if a > 0.0 and b > _GEOMETRIC_RATIO * a:
+                    c = math.sqrt(a * b)
+                    mids.append(c)
+                    halfs.append(0.5 * (c - a))
             if refine:
                 gm = resp.many(mids)
                 k = int(np.argmax(gm))
                 wk = mids[k]
                 if gm[k] > gamma:
-                    wk, _ = local_peaks(resp, np.array([wk]), np.array([0.25 * (ivals[k][1] - ivals[k][0])]))
+                    wk, _ = local_peaks(resp, np.array([wk]), np.array([halfs[k]]))
                 gk = resp.exact(wk)
             elif len(ivals) == 1 and ivals[0][1] - ivals[0][0] <= _TINY_INTERVAL * mids[0]:
                 wk = mids[0]  # a parabola inside a negligible interval gains nothing: the midpoint, exactly
                 gk = resp.exact(wk)
             else:
-                found = _peak(resp, mids, [0.25 * (b - a) for a, b in ivals], tol, level=gamma)
+                found = _peak(resp, mids, halfs, tol, level=gamma)
                 if found is None:  # no midpoint (nor its neighbours) above the level: see below
                     return gamma_lb, w_peak, gamma_lb, gamma, iterations
                 wk, gk = found

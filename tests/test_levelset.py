@@ -167,3 +167,23 @@ def test_two_comparable_resonances_against_ab13dd():
         ref = float(control.linfnorm(sys, tol=1e-10)[0])
         worst = max(worst, abs(hinfnorm(sys).value - ref) / ref)
     assert worst < 1e-8
+
+
+def test_peak_just_above_sigma_max_of_d():
+    # the first lower bound is sigma_max(D) (the sampled peak is lower), so the first crossings are
+    # at 48 and ~1.8e5 rad/s around the true peak at 58 rad/s, 0.17 % above sigma_max(D): geometric
+    # means of the wide intervals reach it in a few iterations (arithmetic midpoints alone took 9);
+    # AB13DD misses this peak (returns sigma_max(D)), so the reference is a dense sweep
+    A = [[-8.11608616479641, -41.261317402576466], [38.91059014184312, -9.547784328185454]]
+    B = [[-0.2767608068453714, -0.3789727629772628], [-0.9140740610326185, 0.21908690902567676]]
+    C = [[1.0768046464135546, 0.6239776511717521], [-0.9274991160593102, -1.1498157571616898]]
+    D = [[0.11897355358204866, -0.7065801636237695], [-0.6301656488493008, -1.6796945788401643]]
+    sys = control.ss(A, B, C, D)
+    r = hinfnorm(sys)
+    w = np.linspace(40.0, 80.0, 40001)
+    grid = float(sigma(sys, w).max.max())
+    assert grid <= r.upper_bound * (1 + 1e-12)
+    assert r.value == pytest.approx(grid, rel=1e-9)
+    assert r.value > np.linalg.norm(np.array(D), 2) * 1.001
+    assert r.peak_frequency == pytest.approx(58.0, rel=1e-2)
+    assert r.iterations <= 6
