@@ -22,19 +22,23 @@ Discrete-time systems are mapped to continuous time by the bilinear transform ``
 which maps the unit circle onto the imaginary axis and preserves the norm (``w_d = 2 atan(w_c) / dt``).
 
 Implementation notes. The state is scaled by LAPACK ``dgebal`` (powers of two) first. The lower
-bound of step 1 of [1] evaluates ``G`` at 0 and at the moduli and imaginary parts of the poles
-(vectorised through the eigen-decomposition of ``A`` when its eigenvector matrix has an estimated
-1-norm condition number < 1e8, else by batched linear solves), each point with a three-point parabola
-around it, and polishes the best one by successive parabolas through ``1 / sigma^2``; the midpoints of
-step 4 are treated the same way (above 40 states by a safeguarded secant iteration on
-``d sigma_max / dw`` with the derivative ``Re(u^H dG/dw v)`` instead). Polishing only raises the lower
-bound: the stopping test remains the absence of imaginary-axis eigenvalues of ``H((1 + 2 tol)
-lower)``, so the result is certified by the Hamiltonian test whatever the polishing does (it usually
-saves one Hamiltonian eigenvalue problem). Imaginary eigenvalues are detected with a loose relative
-threshold (1e-6); spurious ones only cost midpoint evaluations, and the iteration also stops when no
-midpoint exceeds the level (in exact arithmetic one does when the level is below the norm, [2]). The
-iteration lives in :mod:`synthesis._levelset`, written for low per-call overhead (direct LAPACK
-calls, closed-form ``sigma_max``): on small systems the cost is call overhead, not arithmetic.
+bound of step 1 of [1] evaluates ``G`` at 0 and at the imaginary parts (and, for well damped or real
+poles, the moduli) of the poles (vectorised through the eigen-decomposition of ``A`` when its
+eigenvector matrix has an estimated 1-norm condition number < 1e8, else by batched linear solves),
+each point with a three-point parabola through ``1 / sigma^2`` around it, and polishes the best
+vertex by a five-point quartic fit (a second one if its maximiser is off-centre); the midpoints of
+step 4 are treated the same way (above 40 states by a safeguarded secant iteration on ``d sigma_max /
+dw`` with the derivative ``Re(u^H dG/dw v)`` instead). Polishing only raises the lower bound: the
+stopping test remains the absence of imaginary-axis eigenvalues of ``H((1 + 2 tol) lower)``, so the
+result is certified by the Hamiltonian test whatever the polishing does (it usually saves one
+Hamiltonian eigenvalue problem). Imaginary eigenvalues are detected with a loose relative threshold
+(1e-6); spurious ones only cost midpoint evaluations, and the iteration also stops when no midpoint
+exceeds the level (in exact arithmetic one does when the level is below the norm, [2]; an interval
+between consecutive crossings that contains the attained peak lies below the level and is skipped,
+and a sampled value within 1e-6 below the level is re-evaluated by a linear solve before stopping).
+Intervals wide on a log scale also get their geometric mean as a midpoint. The iteration lives in
+:mod:`synthesis._levelset`, written for low per-call overhead (direct LAPACK calls, closed-form
+``sigma_max``): on small systems the cost is call overhead, not arithmetic.
 """
 
 from __future__ import annotations
