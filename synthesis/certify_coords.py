@@ -209,9 +209,11 @@ def lift_minimal_x(Ah, Bh, Ch, D, gamma: float, Xm, sizes) -> Iterator[np.ndarra
 
     ``X_m`` certifies the minimal block ``(A_mm, B_m, C_m, D)``. The unobservable block takes
     ``Y_n = k P_n`` (``A_nn' P_n + P_n A_nn = -I``; its coupling ``k P_n [A_nm, B_n]`` enters the Schur
-    complement as ``O(k^2)`` against ``-k I``); the uncontrollable block ``Y_u`` solves
-    ``A_uu' Y_u + Y_u A_uu = -(H + f ||H|| I)`` with ``H = -K N^-1 K'`` the Schur term of its
-    (``Y_u``-independent up to rounding) coupling ``K`` to the rest, refined by a few fixed-point steps.
+    complement as ``O(k^2)`` against ``-k I``); for the uncontrollable block, with ``N`` the LMI of
+    ``X_c = diag(X_m, Y_n)`` and the coupling ``K(Y_u) = K0 + Y_u F`` (``F = [A_uc, B_u, 0]`` small but
+    not zero), the Schur complement ``A_uu' Y + Y A_uu + (K0 + Y F)(-N^-1)(K0 + Y F)'`` is a Riccati
+    expression: ``Y_u`` is its stabilising solution with ``+ f ||K0 (-N^-1) K0'|| I`` (Schur complement
+    ``-f ||.|| I``), or, as a fallback, a few fixed-point steps of ``A_uu' Y + Y A_uu = -(H(Y) + f ||H|| I)``.
     Every candidate must still be verified; this generator only proposes.
     """
     from .lmi import lmi_matrix
