@@ -188,10 +188,16 @@ def _certificate(closed_loop: control.StateSpace, gamma: float) -> tuple[Any, st
         from . import certify
     except ImportError:
         return None, "synthesis.certify not available"
+    # the bound asked for is the verified norm plus 1e-6; where no certificate verifies there (stiff
+    # loops: the LMI margin is below the rounding of its assembly), the smallest larger bound that
+    # verifies is certified and stated (certify.certify_upper_bound; S&P 2.11 stiff: 2.2084198)
+    asked = gamma * (1.0 + 1e-6)
     try:
-        cert = certify.bounded_real_certificate(closed_loop, gamma * (1.0 + 1e-6))
+        cert = certify.certify_upper_bound(closed_loop, asked, backoffs=(0.0, 1e-5, 1e-4, 1e-3))
     except SynthesisError as exc:
         return None, f"not certified: {exc}"
+    if cert.gamma > asked:
+        return cert, f"ok: ||T||_inf < {cert.gamma:.10g} certified ({asked:.10g} could not be)"
     return cert, "ok"
 
 

@@ -88,6 +88,12 @@ def test_sp_example_2_11_stiff_weight():
     # no controller reconstruction is attempted on them (no "controller" SDP, no verification failure)
     skipped = [f for f in res.diagnostics["lmi_failures"] if "> 1.1 x the Riccati gamma" in f]
     assert skipped
+    # certified, at a stated bound at most 1e-4 above the verified norm (gamma (1 + 1e-6) is below the
+    # rounding of the LMI's assembly on this loop), re-verified here from the certificate's own data
+    cert = res.certificate
+    assert cert is not None, res.diagnostics["certificate"]
+    assert res.gamma < cert.gamma <= res.gamma * (1 + 1e-4)
+    assert cert.verify().passed
     assert not any(e["stage"].startswith("controller") for e in res.diagnostics.get("attempts", []))
 
 
