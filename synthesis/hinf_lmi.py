@@ -481,11 +481,6 @@ def hinfsyn_lmi(
     # interleaved, the cheapest trials first
     trials = [(0, 1.0), (1, 1.0), (0, 2.5), (1, 2.5), (0, 4.5), (1, 4.5)]
     trials += [(i, f) for i in range(2, len(plans)) for f in (1.0, 2.5, 4.5)]
-    if kind == "axis-zeros":
-        # imaginary-axis zeros: the infimum is approached only as R or S grow without bound, where the
-        # bound-1e8 SDP fails (the paper's four-block attitude problem: Clarabel solver_error after
-        # 2-3 s); the moderate-bound plan goes first
-        trials = [t for t in trials if t[0] == 2] + [t for t in trials if t[0] != 2]
     failures: list[str] = []
     prepared: dict[int, Any] = {}
     gamma_mins: list[float] = []
