@@ -54,6 +54,10 @@ REFINE_MIN_STATES = 40
 _REFINE_STARTS = 2
 # modal (eigenvector) evaluation of G is used when cond_1(V) is below this (estimated by zgecon)
 _MODAL_COND = 1e8
+# at most this many crossing-interval midpoints are re-evaluated exactly before a modal-screened stop
+_EXACT_CHECK_MAX = 32
+# pole magnitudes spread over more than this: "stiff", step 4's stop is confirmed (:func:`_confirm_stop`)
+_STIFF_SPREAD = 1e8
 _ZGEEV_MAX = 6
 # below this many frequencies a batched SVD is cheaper than the Gram formulas for min(p, m) >= 3
 _SVD_MAX_STACK = 12
@@ -259,7 +263,10 @@ class Response:
     """Largest singular value of ``G(j w) = C (j w I - A)^-1 B + D`` at many frequencies.
 
     Uses the eigen-decomposition ``A = V diag(lam) V^-1`` when ``V`` is well conditioned
-    (``cond_1(V) < 1e8``, estimated by LAPACK ``zgecon``): with ``mu = j lam`` and the residues
+    (``cond_1(V) < 1e8``, estimated by LAPACK ``zgecon``). Modal values only screen frequencies:
+    nearly defective pairs can make them wrong by far more than ``cond(V) eps`` (COMPleib PSM's closed
+    loop, cond(V) = 2.6e7: 1.087 at w = 0 for the exact 0.920), so every returned value and every
+    stop of the level set rests on linear solves (:func:`_confirm_stop`): with ``mu = j lam`` and the residues
     ``M_i = (C v_i)(V^-1 B)_i`` flattened to an (n, p m) matrix, ``G(j w_k) = sum_i M_i (-j) / (w_k +
     mu_i) + D`` for all frequencies is one outer sum, one division and one matrix product. Otherwise
     batched linear solves. :meth:`exact` always uses a linear solve (LAPACK ``zgesv``).
@@ -602,6 +609,28 @@ def imag_axis_frequencies(H: np.ndarray, scale: float | None = None, overwrite: 
     return np.sort(wi[on]).tolist()
 
 
+def _confirm_stop(resp: Response, wl: list, mids: list, level: float,
+                  stiff: bool) -> tuple[float, float] | None:
+    """Before step 4 stops: a point whose EXACT ``sigma_max`` exceeds ``level``, else None.
+
+    The stop "no midpoint above the level" is rigorous only for exact values at the midpoints of
+    exact crossings. Modal screening values (``resp.modal``) are re-checked by linear solves; on a
+    stiff system (pole magnitudes spread over more than ``_STIFF_SPREAD``) the computed crossings
+    themselves may be spurious, so the midpoints of every crossing interval (also the one holding
+    the peak found) and ``w = 0`` are evaluated too. COMPleib HF2D18's closed loop (poles from
+    -3.6e9 to -1): a spurious crossing at 0 hid the peak sigma_max(G(0)) = 93.15 behind 84.76.
+    """
+    pts = list(mids) if resp.modal else []
+    if stiff:
+        pts += [0.0] + [0.5 * (a + b) for a, b in zip(wl[:-1], wl[1:], strict=True)]
+    best = None
+    for wk in pts[:_EXACT_CHECK_MAX]:
+        g = resp.exact(float(wk))
+        if g > level and (best is None or g > best[1]):
+            best = (float(wk), g)
+    return best
+
+
 def level_set(A, B, C, D, tol: float, lam, V) -> tuple[float, float, float, float, int]:
     """Bruinsma-Steinbuch iteration on a continuous-time system without imaginary-axis poles.
 
@@ -661,6 +690,8 @@ def level_set(A, B, C, D, tol: float, lam, V) -> tuple[float, float, float, floa
     if gamma_lb == 0.0:  # G == 0
         return 0.0, 0.0, 0.0, 0.0, 0
     ham = hamiltonian_factory(A, B, C, D)
+    mag_lam = np.abs(lam)
+    stiff = bool(mag_lam.min() * _STIFF_SPREAD < mag_lam.max())
     scale = None
     iterations = 0
     while iterations < MAX_ITERATIONS:
@@ -674,6 +705,7 @@ def level_set(A, B, C, D, tol: float, lam, V) -> tuple[float, float, float, floa
             return gamma_lb, w_peak, gamma_lb, gamma, iterations
         # Step 4: midpoints of consecutive crossings, eq. (9) ([2]: the set {sigma_max > gamma} is a
         # union of such intervals), each polished by a parabola of half-width a quarter interval
+        mids: list[float] = []
         if len(wl) == 1:
             wk = wl[0]
             gk = resp.exact(wk)
@@ -684,11 +716,15 @@ def level_set(A, B, C, D, tol: float, lam, V) -> tuple[float, float, float, floa
             # polished: the near-axis pair of eigenvalues that split off j w_peak)
             ivals = [(a, b) for a, b in zip(wl[:-1], wl[1:], strict=True) if not a < w_peak < b]
             if not ivals:
-                return gamma_lb, w_peak, gamma_lb, gamma, iterations
+                found = _confirm_stop(resp, wl, [], gamma, stiff)
+                if found is None:
+                    return gamma_lb, w_peak, gamma_lb, gamma, iterations
+                gamma_lb, w_peak = found[1], found[0]
+                continue
             # eq. (9)'s arithmetic midpoints and, for an interval wide on a log scale, its geometric
             # mean too (any interior point decides the sign; e.g. after the lower bound sigma_max(D)
             # the upper crossing can be decades above the peak, where halving gains a bit per iteration)
-            mids, halfs = [], []
+            halfs: list[float] = []
             for a, b in ivals:
                 mids.append(0.5 * (a + b))
                 halfs.append(0.25 * (b - a))
@@ -709,7 +745,9 @@ def level_set(A, B, C, D, tol: float, lam, V) -> tuple[float, float, float, floa
             else:
                 found = _peak(resp, mids, halfs, tol, level=gamma)
                 if found is None:  # no midpoint (nor its neighbours) above the level: see below
-                    return gamma_lb, w_peak, gamma_lb, gamma, iterations
+                    found = _confirm_stop(resp, wl, mids, gamma, stiff)
+                    if found is None:
+                        return gamma_lb, w_peak, gamma_lb, gamma, iterations
                 wk, gk = found
         if gk > gamma_lb:
             improved = gk > gamma
@@ -718,8 +756,12 @@ def level_set(A, B, C, D, tol: float, lam, V) -> tuple[float, float, float, floa
             improved = False
         if not improved:
             # no midpoint exceeds the level: in exact arithmetic some midpoint does when gamma < norm,
-            # so the crossings found are numerical near-axis pairs around the peak: gamma is an upper bound
-            return gamma_lb, w_peak, gamma_lb, gamma, iterations
+            # so the crossings found are numerical near-axis pairs around the peak: gamma is an upper
+            # bound. Modal screening or a stiff system: confirmed by linear solves first
+            found = _confirm_stop(resp, wl, mids, gamma, stiff)
+            if found is None:
+                return gamma_lb, w_peak, gamma_lb, gamma, iterations
+            w_peak, gamma_lb = float(found[0]), found[1]
     raise SynthesisError(  # pragma: no cover - quadratic convergence makes this practically unreachable
         f"hinfnorm: level-set iteration did not converge in {MAX_ITERATIONS} iterations "
         f"(lower bound {gamma_lb}); try a larger tol"

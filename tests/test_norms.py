@@ -6,7 +6,9 @@ References: analytic textbook values (first/second order), slycot AB13DD through
 
 from __future__ import annotations
 
+import json
 import math
+import pathlib
 
 import control
 import numpy as np
@@ -457,3 +459,28 @@ def test_large_systems_secant_refinement_path_against_ab13dd():
         assert r.value == pytest.approx(ref, rel=1e-6)
         attained = np.linalg.svd(np.atleast_2d(sys(1j * r.peak_frequency)), compute_uv=False)[0]
         assert attained == pytest.approx(r.value, rel=1e-9)
+
+
+_STIFF = json.loads((pathlib.Path(__file__).parent / "data" / "hinfnorm_stiff_loops.json").read_text())["loops"]
+
+
+def _dense_exact_sweep(A, B, C, D) -> float:
+    """max sigma_max(G(j w)) over w = 0 and 6000 log-spaced points in [1e-6, 1e11], by linear solves."""
+    n = A.shape[0]
+    best = 0.0
+    for w in np.concatenate([[0.0], np.logspace(-6, 11, 6000)]):
+        G = C @ np.linalg.solve(1j * w * np.eye(n) - A, B) + D
+        best = max(best, float(np.linalg.svd(G, compute_uv=False)[0]))
+    return best
+
+
+@pytest.mark.parametrize("name", sorted(_STIFF))
+def test_stiff_closed_loops_are_not_under_reported(name):
+    # PSM: the modal form of G(jw) (cond(V) = 2.6e7) gave 1.087 at w = 0 for the exact 0.920, and the
+    # level set stopped at 0.559; HF2D18 (poles -3.6e9 ... -1): a spurious crossing at 0 hid the peak
+    # at w -> 0. Reference: a dense sweep of exact solves (SLICOT AB13DD is wrong on both: 2.15, 93.171)
+    d = _STIFF[name]
+    A, B, C, D = (np.array(d[k], dtype=float) for k in ("A", "B", "C", "D"))
+    ref = _dense_exact_sweep(A, B, C, D)
+    res = hinfnorm(control.ss(A, B, C, D))
+    assert res.value == pytest.approx(ref, rel=1e-6)
