@@ -24,6 +24,7 @@ from __future__ import annotations
 import hashlib
 import json
 import math
+import time
 from dataclasses import asdict, dataclass, field
 from typing import Any
 
@@ -952,6 +953,7 @@ def certify_upper_bound(
     *,
     backoffs: tuple[float, ...] = (0.0, 1e-5, 1e-4, 1e-3, 1e-2),
     metadata: dict[str, Any] | None = None,
+    time_limit: float | None = None,
     **options: Any,
 ) -> Certificate:
     """Certify the smallest bound ``gamma (1 + b)``, ``b`` in ``backoffs``, that a certificate verifies for.
@@ -971,6 +973,9 @@ def certify_upper_bound(
         Non-negative relative back-offs, tried in increasing order.
     metadata : dict, optional
         Stored in the certificate (with ``requested_gamma`` and ``backoff`` added).
+    time_limit : float, optional
+        Wall-clock budget [s] of all attempts: checked before each back-off and passed to Clarabel as
+        its ``time_limit`` (an SDP that runs out fails that attempt; numpy routes are not interrupted).
     **options
         Passed to :func:`bounded_real_certificate`.
 
@@ -994,11 +999,32 @@ def certify_upper_bound(
         raise SynthesisError(f"backoffs must be non-empty, finite and >= 0, got {backoffs!r}")
     base = dict(metadata or {})
     errors = []
-    for b in steps:
-        g = gamma * (1.0 + b)
-        try:
-            return bounded_real_certificate(sys, g, metadata={**base, "requested_gamma": gamma, "backoff": b},
-                                            **options)
-        except (InfeasibleError, SolverError) as exc:
-            errors.append(f"gamma*(1+{b:g}) = {g:.10g}: {exc}")
+    t0 = time.perf_counter()
+    # with a budget and no method chosen: first the SDP-free constructions at every back-off (cheap),
+    # then the default route (SDP included), so one slow SDP cannot use up the budget of the others
+    passes: list[dict[str, Any]] = [{}]
+    if time_limit is not None and "method" not in options:
+        passes = [dict(method=m, fallback=False) for m in _SDP_FREE_METHODS] + [{}]
+    for extra in passes:
+        for b in steps:
+            g = gamma * (1.0 + b)
+            opts = {**options, **extra}
+            if time_limit is not None:
+                left = time_limit - (time.perf_counter() - t0)
+                if left <= 0:
+                    errors.append(f"time limit of {time_limit:g} s reached before gamma*(1+{b:g})")
+                    raise SolverError("no back-off of gamma could be certified: " + " | ".join(errors),
+                                      status="time_limit")
+                if str(opts.get("solver", "CLARABEL")).upper() == "CLARABEL":
+                    opts["time_limit"] = max(left, 0.1)
+            try:
+                return bounded_real_certificate(
+                    sys, g, metadata={**base, "requested_gamma": gamma, "backoff": b}, **opts)
+            except (InfeasibleError, SolverError) as exc:
+                how = extra.get("method", "default route")
+                errors.append(f"gamma*(1+{b:g}) = {g:.10g} ({how}): {str(exc)[:160]}")
     raise SolverError("no back-off of gamma could be certified: " + " | ".join(errors), status="failed")
+
+
+#: the constructions tried first by :func:`certify_upper_bound` under a time limit (no SDP)
+_SDP_FREE_METHODS = ("riccati", "balanced", "kalman")

@@ -51,8 +51,8 @@ came back: ``'lmi'``, ``'riccati'`` or ``'riccati-regularised'``; a Riccati answ
   :func:`synthesis.hinf_riccati.hinfsyn_riccati` is computed first (a fraction of a second). An LMI
   plan whose gamma minimum exceeds 1.1 x the Riccati gamma is skipped (no reconstruction is tried),
   and so is the second solver's plan (SCS: a last resort for when nothing verified);
-  the Riccati controller is returned when every LMI attempt fails (at least one SDP must have been
-  attempted within ``time_limit``) or the verified LMI gamma is more than 10% above it
+  the Riccati controller is returned when every LMI attempt fails (or none could start within
+  ``time_limit``) or the verified LMI gamma is more than 10% above it
   (``gamma_lmi`` then holds the Riccati gamma). Stiff weights (S&P Ex. 2.11 with
   ``W1 = ((s/sqrt(1.5) + 10)/(s + 1e-3))^2``, DC gain 1e8) need it: there ``eig(RS) ~ 1e15`` and
   with ``||R||, ||S|| <= 1e8`` the LMI optimum is ~6.8e3, not 2.208.
@@ -64,8 +64,9 @@ came back: ``'lmi'``, ``'riccati'`` or ``'riccati-regularised'``; a Riccati answ
   closed-loop norm is returned. The reason: for these problems the gamma infimum is approached only
   as ``R`` or ``S`` grow without bound, where the bounded SDPs stall (COMPleib AC13, JE1, JE2, IH with
   D21 = 0: no LMI answer in 30 s; NN11, PAS, TG1: no verified reconstruction), while the regularised
-  route verifies in 0.2-7 s at a norm within 0.1% of, or below, the LMI optimum
-  (``benchmarks/bench_compleib.py``).
+  route verifies in 0.2-7 s, on most COMPleib plants at a norm within 0.1% of, or below, the best LMI
+  optimum known (``benchmarks/bench_compleib.py``, column ``ratio_best``; exceptions there: AC12 and
+  ROC4, where neither route reaches the LMI optimum).
 * *Imaginary-axis zeros only* (e.g. integrators in the weights of a four-block problem): the LMIs get
   ``1 - REGULARISED_SHARE`` of ``time_limit``; if they all fail, the regularised route gets the rest.
 """
@@ -96,6 +97,8 @@ REGULARISED_SHARE = 0.4
 LMI_SHARE_AFTER_REGULARISED = 0.5
 # a regular problem returns the Riccati controller when the LMI gamma exceeds this factor times its gamma
 _RICCATI_FACTOR = 1.1
+#: the certificate always gets at least this share of ``time_limit`` (else what is left of it)
+CERTIFY_MIN_SHARE = 0.2
 
 
 @dataclass(frozen=True)
@@ -109,16 +112,24 @@ class HinfResult:
     gamma : float
         Verified closed-loop norm ``||F_l(P, K)||_inf`` (by :func:`synthesis.norms.hinfnorm`).
     gamma_lmi : float
-        Optimum of the gamma-minimisation SDP of the plan that produced K, with ``R, S <= bound I``
-        of that plan (``diagnostics['plan']``). With the default bound it is the LMI optimum, a lower
-        bound on any controller's norm up to the solver's accuracy; after a retry with a smaller
-        bound (singular problems) it is the optimum of the restricted problem and the verified
-        ``gamma`` can be below it. ``diagnostics['gamma_minimisations']`` lists every value found.
+        LMI route: the optimum of the gamma-minimisation SDP of the plan that produced K, with
+        ``R, S <= bound I`` of that plan (``diagnostics['plan']``). It is NOT a lower bound on the
+        achievable norm in general: with bounded R, S it is the optimum of a restricted problem, and on
+        singular problems, whose infimum is approached only as R or S grow without bound, the verified
+        ``gamma`` can lie far below it (COMPleib UWV: 0.317 vs 8e-9). On a regular problem with the
+        default bound it is the LMI optimum to the solver's accuracy.
+        ``diagnostics['gamma_minimisations']`` lists every value found. Riccati routes
+        (``diagnostics['route']`` ``'riccati'`` / ``'riccati-regularised'``): the gamma accepted by
+        the Riccati bisection (of the regularised plant), an upper-side value; ``R, S`` are then the
+        Riccati solutions ``Y, X``.
     closed_loop : control.StateSpace
         ``w -> z`` with ``u = K y``.
     certificate : object or None
-        ``synthesis.certify.bounded_real_certificate(closed_loop, gamma * (1 + 1e-6))`` when that
-        module is available and the LMI certifies, else None (see ``diagnostics['certificate']``).
+        ``synthesis.certify.certify_upper_bound(closed_loop, gamma * (1 + 1e-6))``: a bounded-real
+        certificate of ``||closed_loop||_inf < certificate.gamma``, the smallest of
+        ``gamma (1 + 1e-6)(1 + b)``, ``b`` in (0, 1e-5, 1e-4, 1e-3), that verifies (stated in
+        ``diagnostics['certificate']``); None when none verifies within the budget (the rest of
+        ``time_limit``, at least ``CERTIFY_MIN_SHARE`` of it) or ``certify=False``.
     order : int
         Controller order (``rank(I - RS)``, at most n).
     R, S : (n, n) ndarray
@@ -183,7 +194,8 @@ def _controller(theta: np.ndarray, k: int, sc: ga.Scaling, P: GeneralizedPlant) 
     return controller_undoing_loop_shift(P, Ak, Bk, Ck, Dk, "designed K0")  # [2]
 
 
-def _certificate(closed_loop: control.StateSpace, gamma: float) -> tuple[Any, str]:
+def _certificate(closed_loop: control.StateSpace, gamma: float, time_limit: float | None = None,
+                 ) -> tuple[Any, str]:
     try:
         from . import certify
     except ImportError:
@@ -193,7 +205,8 @@ def _certificate(closed_loop: control.StateSpace, gamma: float) -> tuple[Any, st
     # verifies is certified and stated (certify.certify_upper_bound; S&P 2.11 stiff: 2.2084198)
     asked = gamma * (1.0 + 1e-6)
     try:
-        cert = certify.certify_upper_bound(closed_loop, asked, backoffs=(0.0, 1e-5, 1e-4, 1e-3))
+        cert = certify.certify_upper_bound(closed_loop, asked, backoffs=(0.0, 1e-5, 1e-4, 1e-3),
+                                           time_limit=time_limit)
     except SynthesisError as exc:
         return None, f"not certified: {exc}"
     if cert.gamma > asked:
@@ -396,7 +409,9 @@ def hinfsyn_lmi(
     solver : str
         First SDP solver (``"CLARABEL"`` or ``"SCS"``); SCS is also the last fallback.
     time_limit : float
-        Wall-clock budget [s] for all attempts together.
+        Wall-clock budget [s] for all synthesis attempts together (an SDP running is stopped by
+        Clarabel's own time limit, checked between its iterations). The certificate (``certify``) then
+        gets what is left, at least ``CERTIFY_MIN_SHARE`` of it.
     bound : float
         Bound on ``||R||, ||S||`` in the scaled coordinates (keeps the SDP bounded when the optimal
         gamma is only approached as R or S grow without bound; a larger value gives a gamma closer to
@@ -521,11 +536,12 @@ def hinfsyn_lmi(
         # one takes the better of the two (module docstring)
         factor = _RICCATI_FACTOR if kind == "regular" else 1.0
         if early is not None and gamma > factor * early.gamma:
-            return _finish_alternative(early, certify, failures, gamma, gamma_mins)
+            return _finish_alternative(early, certify, failures, gamma, gamma_mins, t_start, time_limit)
         Ps, sc, pr, rs = prep[:4]
         T = sc.T
         Ti = np.linalg.inv(T)
-        cert, cert_note = _certificate(cl, gamma) if certify else (None, "not requested")
+        cert, cert_note = (_certificate(cl, gamma, _certify_budget(t_start, time_limit)) if certify
+                           else (None, "not requested"))
         diagnostics = {
             "attempts": log.entries,
             "retries": n_trials - 1,
@@ -549,12 +565,12 @@ def hinfsyn_lmi(
             K=K, gamma=gamma, gamma_lmi=max(rs.gamma, 0.0), closed_loop=cl, certificate=cert, order=k,
             R=T @ cond.R @ T.T, S=Ti.T @ cond.S @ Ti, plant=plant, diagnostics=diagnostics,
         )  # fmt: skip
-    if early is not None and (kind == "rank-singular" or log.entries):
-        return _finish_alternative(early, certify, failures, None, gamma_mins)
+    if early is not None:  # a verified Riccati answer is never thrown away
+        return _finish_alternative(early, certify, failures, None, gamma_mins, t_start, time_limit)
     if kind == "axis-zeros" and log.entries:
         alt = _alternative_route(plant, gamma_tol, max(t_start + time_limit - time.perf_counter(), 1e-3))
         if alt is not None:
-            return _finish_alternative(alt, certify, failures, None, gamma_mins)
+            return _finish_alternative(alt, certify, failures, None, gamma_mins, t_start, time_limit)
     retries = max(n_trials - 1, 0)
     all_infeasible = bool(prepared) and all(p == "infeasible" for p in prepared.values())
     statuses = "; ".join(failures)
@@ -604,16 +620,23 @@ def _alternative_route(plant: GeneralizedPlant, gamma_tol: float, time_limit: fl
         return None
 
 
+def _certify_budget(t_start: float, time_limit: float) -> float:
+    """Certification budget: what is left of ``time_limit``, at least ``CERTIFY_MIN_SHARE`` of it."""
+    return max(t_start + time_limit - time.perf_counter(), CERTIFY_MIN_SHARE * time_limit)
+
+
 def _finish_alternative(res: HinfResult, certify: bool, failures: list[str], lmi_gamma: float | None,
-                        gamma_mins: list[dict[str, Any]]) -> HinfResult:
+                        gamma_mins: list[dict[str, Any]], t_start: float, time_limit: float) -> HinfResult:
     """The Riccati-route result with its certificate and what the LMI route gave in the diagnostics.
 
     ``lmi_gamma``: the verified LMI closed-loop norm (None if no LMI controller verified);
     ``gamma_minimisations``: the LMI optima of the plans tried (lower bounds up to solver accuracy).
     """
-    cert, note = _certificate(res.closed_loop, res.gamma) if certify else (None, "not requested")
+    cert, note = (_certificate(res.closed_loop, res.gamma, _certify_budget(t_start, time_limit)) if certify
+                  else (None, "not requested"))
     diagnostics = {**res.diagnostics, "lmi_failures": list(failures), "lmi_gamma": lmi_gamma,
-                   "gamma_minimisations": list(gamma_mins), "certificate": note}
+                   "gamma_minimisations": list(gamma_mins), "certificate": note,
+                   "route_time": res.diagnostics.get("time"), "time": time.perf_counter() - t_start}
     return HinfResult(**{**res.__dict__, "certificate": cert, "diagnostics": diagnostics})
 
 

@@ -24,7 +24,7 @@ from synthesis.certify import (
     verify_json,
 )
 from synthesis.certify_coords import exact_transformed_lmi, kalman_coordinates
-from synthesis.errors import InfeasibleError, SynthesisError
+from synthesis.errors import InfeasibleError, SolverError, SynthesisError
 from synthesis.norms import hinfnorm
 
 
@@ -445,6 +445,22 @@ def test_certify_upper_bound_arguments():
         certify_upper_bound(G, 1.0, backoffs=(-0.1,))
     with pytest.raises(SynthesisError, match="gamma"):
         certify_upper_bound(G, -1.0)
+
+
+def test_certify_upper_bound_time_limit():
+    G = _nonminimal(0)
+    norm = hinfnorm(G).value
+    # with a budget the SDP-free constructions come first: the certificate is not from an SDP, verifies,
+    # and a false claim is still refused
+    cert = certify_upper_bound(G, 1.1 * norm, time_limit=60.0)
+    assert cert.verify().passed and cert.gamma == pytest.approx(1.1 * norm)
+    assert cert.solver in ("riccati", "balanced", "kalman")
+    with pytest.raises(SynthesisError, match="no back-off"):
+        certify_upper_bound(G, 0.5 * norm, backoffs=(0.0, 0.5), time_limit=60.0)
+    # a budget used up before the first attempt: a SolverError naming it, no certificate
+    with pytest.raises(SolverError, match="time limit") as info:
+        certify_upper_bound(G, 1.1 * norm, time_limit=1e-12)
+    assert info.value.status == "time_limit"
 
 
 def test_analysis_criteria_certify_the_dob_loop(dob_cert):
