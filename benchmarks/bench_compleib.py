@@ -22,7 +22,8 @@ Reference optima: ``gamma_lmi_ref`` is the LMI optimum from ``data/compleib/lmi_
 gamma minimisation alone, :func:`lmi_reference`) when the plant is there, else the ``gamma_lmi`` of the
 last full LMI run (``benchmarks/results/compleib.csv``); ``ratio_ref = gamma / gamma_lmi_ref``. The
 summary's ``within_2pct_of_lmi`` counts rows with ``ratio_best <= 1.02``: gamma over the best LMI optimum
-known (:func:`best_ratio`). ``sb10ad_achieved`` is the norm SB10AD's own controller achieves (needs slycot,
+known (:func:`best_ratio`); ``of_which_below_lmi_by_2pct`` how many of them lie more than 2% BELOW it
+(singular plants, whose infimum the bounded LMIs do not reach). ``sb10ad_achieved`` is the norm SB10AD's own controller achieves (needs slycot,
 computed outside the timing); ``sb10ad_within_0.5pct_or_better_than_achieved`` counts plants where gamma is
 within 0.5% of SB10AD's reported gamma or at most 0.5% above what its controller achieves.
 """
@@ -141,11 +142,16 @@ def run_one(name: str, data: dict, ref: dict, time_limit: float, route: str = "l
         if row["sb10ad_gamma"]:
             row["vs_sb10ad"] = res.gamma / row["sb10ad_gamma"] - 1.0
     row["time_s"] = time.perf_counter() - t0
-    if row["sb10ad_gamma"] and row.get("gamma") is not None:  # outside the timing
-        row["sb10ad_achieved"] = sb10ad_achieved(P)
+    return row
+
+
+def add_sb10ad_achieved(row: dict, name: str, data: dict) -> None:
+    """``sb10ad_achieved`` / ``vs_sb10ad_achieved`` of a row, in the parent process (outside the timing
+    and the per-plant budget: SB10AD itself took 32 s on JE3 under load)."""
+    if row.get("sb10ad_gamma") and row.get("gamma") is not None:
+        row["sb10ad_achieved"] = sb10ad_achieved(load_plant(name, data))
         if row["sb10ad_achieved"]:
             row["vs_sb10ad_achieved"] = row["gamma"] / row["sb10ad_achieved"] - 1.0
-    return row
 
 
 def sb10ad_achieved(P: GeneralizedPlant) -> float | None:
@@ -308,6 +314,7 @@ def main(argv: list[str] | None = None) -> int:
             row["ratio_ref"] = row["gamma"] / refs[name][0] if refs[name][0] > 0 else None
         if row.get("gamma") is not None:
             row["ratio_best"] = best_ratio(row)
+        add_sb10ad_achieved(row, name, data)
         rows.append(row)
     total = time.perf_counter() - t_all
     print(f"\r[{'#' * 30}] {len(names)}/{len(names)}          ", file=sys.stderr)
@@ -320,6 +327,8 @@ def main(argv: list[str] | None = None) -> int:
         print(" ".join(_fmt(row.get(h)).rjust(w)[: max(w, len(_fmt(row.get(h))))] for h, w in zip(head, widths, strict=False)))
     verified = [r for r in rows if r["status"] == "verified"]
     within = [r for r in verified if r.get("ratio_best") is not None and r["ratio_best"] <= 1.02]
+    # far below the best LMI optimum: that optimum is not the infimum (singular plants, bounded R, S)
+    below = [r for r in within if r["ratio_best"] < 0.98]
     sb = [r for r in verified if r.get("vs_sb10ad") is not None]
     sb_ok = [r for r in sb if abs(r["vs_sb10ad"]) <= 0.005]
     sb_ach = [r for r in sb if abs(r["vs_sb10ad"]) <= 0.005 or (r.get("vs_sb10ad_achieved") is not None
@@ -328,6 +337,7 @@ def main(argv: list[str] | None = None) -> int:
     load1 = os.getloadavg()
     summary = {
         "plants": len(rows), "verified": len(verified), "within_2pct_of_lmi": len(within),
+        "of_which_below_lmi_by_2pct": len(below),
         "infeasible": sum(r["status"] == "infeasible" for r in rows),
         "failed": sum(r["status"] == "failed" for r in rows),
         "timeout": sum(r["status"] == "timeout" for r in rows), "route": args.route,
