@@ -263,7 +263,11 @@ def hinfnorm(sys: Any, *, tol: float = 1e-10, linf: bool = False) -> NormResult:
     tol : float
         Relative tolerance: the iteration stops with a bracket ``lower <= norm <= upper =
         (1 + 2 tol) lower``; ``value = lower`` is the largest singular value actually attained (at
-        ``peak_frequency``), so ``value <= norm <= (1 + 2 tol) value``.
+        ``peak_frequency``), so ``value <= norm <= (1 + 2 tol) value`` in exact arithmetic. In floating
+        point the upper side rests on the Hamiltonian's imaginary-axis eigenvalue test, which on a flat
+        peak resolves the level only to about ``sqrt(eps)`` relative: measured on the closed loop of
+        COMPleib HE1 (regularised controller), ``value`` 8.4e-8 below a dense sweep of exact solves
+        (SLICOT AB13DD: 1.3e-8 above the sweep).
     linf : bool
         If True, compute the L-infinity norm of a possibly unstable system (poles off the imaginary
         axis / unit circle); if False, an unstable system is an error.

@@ -25,6 +25,16 @@ REFERENCE = json.loads((COMPLEIB / "sb10ad_reference.json").read_text())
 LMI_REFERENCE = json.loads((COMPLEIB / "lmi_reference.json").read_text())
 
 
+def _dense_sweep(sys, extra: float) -> float:
+    """max sigma_max(G(j w)) over w = 0, ``extra`` and 4000 log-spaced points in [1e-4, 1e6] (solves)."""
+    A, B, C, D = (np.asarray(M, dtype=float) for M in (sys.A, sys.B, sys.C, sys.D))
+    n = A.shape[0]
+    w = np.concatenate([[0.0, extra if np.isfinite(extra) else 0.0], np.logspace(-4, 6, 4000)])
+    M = 1j * w[:, None, None] * np.eye(n)[None] - A[None]
+    G = C[None] @ np.linalg.solve(M, np.broadcast_to(B, (len(w),) + B.shape)) + D[None]
+    return float(np.linalg.svd(G, compute_uv=False)[:, 0].max())
+
+
 def _plant(name: str) -> GeneralizedPlant:
     d = PLANTS[name]
     return GeneralizedPlant.from_blocks(d["A"], d["B1"], d["B2"], d["C1"], d["C2"], d["D11"], d["D12"],
@@ -44,6 +54,21 @@ def test_compleib_plant_verified(name):
     norm = hinfnorm(cl).value
     assert norm == pytest.approx(res.gamma, rel=1e-6)
     assert norm <= res.gamma_lmi * 1.02
+    # independent checks: the norm is attained (plain solves at the reported peak frequency give it)
+    # and no point of a dense sweep exceeds it; it is within 2% of the LMI optimum of a separate long
+    # gamma minimisation (data/compleib/lmi_reference.json; HE5 has none: Clarabel failed there)
+    nr = hinfnorm(cl)
+    sweep = _dense_sweep(cl, nr.peak_frequency)
+    if np.isfinite(nr.peak_frequency):
+        # 1e-6: hinfnorm's accuracy target against AB13DD (issue 4). On flat peaks the Hamiltonian's
+        # imaginary-axis test resolves the level only to ~sqrt(eps): measured on HE1's closed loop,
+        # hinfnorm 0.0736198480 at w = 0, the sweep 0.0736198542 at w = 0.058, AB13DD 0.0736198552
+        assert sweep == pytest.approx(norm, rel=1e-6)
+    else:  # peak sigma_max(D) at infinity
+        assert sweep <= norm * (1 + 1e-9)
+    ref_lmi = LMI_REFERENCE[name]["gamma"]
+    if ref_lmi is not None:
+        assert norm <= ref_lmi * 1.02
     if ref["sb10ad_gamma"] is not None:
         assert res.gamma == pytest.approx(ref["sb10ad_gamma"], rel=5e-3)
         # the LMI optimum is a lower bound on any controller's norm, up to the SDP solver's accuracy
