@@ -47,11 +47,15 @@ Procedure of :func:`hinfsyn_regularised`:
    ``hinfnorm`` 8.43, SLICOT AB13DD 14.3, and a 1e-10 perturbation destabilises it). Such steps fail.
 5. The best verified norm is kept. The regularised optimum decreases towards the singular infimum as
    ``eps -> 0`` [2]; the schedule stops after a verified step that improves the best verified norm by
-   less than ``rel_improvement`` (failed steps do not stop it).
+   less than ``rel_improvement`` (failed steps do not stop it). When the step after the best one
+   failed (fragile or not verified), eps is refined by up to ``refine_steps`` geometric bisection
+   steps between the two (COMPleib AC12: 0.0712 at eps = 1e-4, the schedule's best, while 1e-5 is
+   fragile; the refinement verifies a smaller norm in between).
 """
 
 from __future__ import annotations
 
+import math
 import time
 from typing import Any
 
@@ -195,6 +199,7 @@ def hinfsyn_regularised(
     tol: float = 1e-4,
     perturbation: float = 1e-12,
     fragility_tol: float = 1e-3,
+    refine_steps: int = 4,
 ) -> HinfResult:
     """Verified H-infinity controller of a singular plant by regularised Riccati synthesis.
 
@@ -222,6 +227,9 @@ def hinfsyn_regularised(
     perturbation, fragility_tol : float
         Fragility test of each step (module docstring, step 4): relative size of the random perturbation
         of the controller entries, and the largest accepted relative change of the closed-loop norm.
+    refine_steps : int
+        At most this many geometric bisection steps of eps between the best verified step and the
+        failed step after it (module docstring, step 5); 0 disables the refinement.
 
     Returns
     -------
@@ -260,6 +268,8 @@ def hinfsyn_regularised(
     for name, v in (("perturbation", perturbation), ("fragility_tol", fragility_tol)):
         if isinstance(v, bool) or not isinstance(v, (int, float)) or not np.isfinite(v) or v <= 0:
             raise SynthesisError(f"{name} must be a positive number, got {v!r}")
+    if isinstance(refine_steps, bool) or not isinstance(refine_steps, (int, np.integer)) or refine_steps < 0:
+        raise SynthesisError(f"refine_steps must be a non-negative integer, got {refine_steps!r}")
     if plant.nx == 0:
         raise SynthesisError("P has no states; static problems are not supported by hinfsyn_regularised")
     defects = ga.pbh_defects(plant)
@@ -273,11 +283,9 @@ def hinfsyn_regularised(
     regular = not (cheap_u or cheap_y) and not regularity_defects(Ps)
     steps: list[dict[str, Any]] = []
     best: tuple[float, Any] | None = None
-    for eps in (0.0,) if regular else sched:
-        remaining = time_limit - (time.perf_counter() - t0)
-        if remaining <= 0:
-            steps.append({"eps": eps, "status": "time budget exhausted"})
-            break
+
+    def attempt(eps: float, remaining: float) -> Any:
+        """One step at eps: appends its record; the verified ``(norm, (record, res_e, K, cl))`` or None."""
         ts = time.perf_counter()
         eu, ey = (eps if cheap_u else 0.0), (eps if cheap_y else 0.0)
         Pe = regularise(Ps, eu, ey)
@@ -288,23 +296,52 @@ def hinfsyn_regularised(
         record: dict[str, Any] = {"eps": eps, "eps_u": eu, "eps_y": ey, "eps_x": ex}
         outcome = _step(plant, Pe, sc, gamma_tol, tol, remaining, perturbation, fragility_tol)
         record["time"] = time.perf_counter() - ts
+        steps.append(record)
         if isinstance(outcome, str):
-            # a failed step (fragile, not verified) does not end the schedule: the steps are cheap
-            # and fragility is not monotone in eps on every plant
             record["status"] = outcome
-            steps.append(record)
-            continue
+            return None
         norm, res_e, K, cl, fragility = outcome
-        record.update(status="verified", fragility=fragility, gamma_riccati=res_e.gamma_lmi, gamma_regularised=res_e.gamma,
-                      gamma_verified=norm, backoff=res_e.diagnostics.get("backoff"),
+        record.update(status="verified", fragility=fragility, gamma_riccati=res_e.gamma_lmi,
+                      gamma_regularised=res_e.gamma, gamma_verified=norm,
+                      backoff=res_e.diagnostics.get("backoff"),
                       rho_XY_over_gamma2=res_e.diagnostics.get("rho_XY_over_gamma2"),
                       riccati_evaluations=res_e.diagnostics.get("riccati_evaluations"))
-        steps.append(record)
-        improved = best is None or norm < best[0] * (1 - rel_improvement)
-        if best is None or norm < best[0]:
-            best = (norm, (record, res_e, K, cl))
+        return norm, (record, res_e, K, cl)
+
+    failed_below: float | None = None  # the largest eps below the best verified one that failed
+    for eps in (0.0,) if regular else sched:
+        remaining = time_limit - (time.perf_counter() - t0)
+        if remaining <= 0:
+            steps.append({"eps": eps, "status": "time budget exhausted"})
+            break
+        got = attempt(eps, remaining)
+        if got is None:
+            # a failed step (fragile, not verified) does not end the schedule: the steps are cheap
+            # and fragility is not monotone in eps on every plant
+            if best is not None and failed_below is None:
+                failed_below = eps
+            continue
+        improved = best is None or got[0] < best[0] * (1 - rel_improvement)
+        if best is None or got[0] < best[0]:
+            best, failed_below = got, None
         if not improved:
             break
+    # refinement (step 5 of the module docstring): when the step after the best one failed, bisect eps
+    # geometrically between them; on COMPleib AC12 the schedule's best is 0.0712 at eps 1e-4 (1e-5 is
+    # fragile), while eps 2e-5 verifies at 0.0036
+    if best is not None and failed_below is not None and not regular:
+        hi, lo = best[1][0]["eps"], failed_below  # verified at hi, failed at lo < hi
+        for _ in range(refine_steps):
+            remaining = time_limit - (time.perf_counter() - t0)
+            if remaining <= 0 or hi / lo < 1.05:
+                break
+            mid = math.sqrt(hi * lo)
+            got = attempt(mid, remaining)
+            steps[-1]["refinement"] = True
+            if got is not None and got[0] < best[0]:
+                best, hi = got, mid
+            else:
+                lo = mid
     if best is None:
         raise SolverError(
             "hinfsyn_regularised: no regularised Riccati controller verified on P: "

@@ -172,3 +172,21 @@ def test_verified_norm_against_ab13dd(name):
     res = hinfsyn_regularised(P)
     value = control.linfnorm(lft(P, res.K), tol=1e-10)[0]
     assert value == pytest.approx(res.gamma, rel=1e-4)
+
+
+def test_eps_refinement_between_the_best_step_and_a_fragile_one_ac12():
+    # AC12 (D12 rank-deficient, LMI optimum falling like 1/bound: infimum ~0): the schedule alone
+    # stops at 0.0712 (eps = 1e-4; eps = 1e-5 is fragile); bisecting eps between the two verifies a far
+    # smaller norm, every refinement step under the same verification and fragility test
+    P = _plant("AC12")
+    plain = hinfsyn_regularised(P, refine_steps=0)
+    res = hinfsyn_regularised(P)
+    norm = _check_verified(P, res)
+    _check_verified(P, plain)
+    refined = [s for s in res.diagnostics["steps"] if s.get("refinement")]
+    assert refined and all(1e-5 < s["eps"] < 1e-4 for s in refined)
+    assert norm < 0.5 * plain.gamma
+    chosen = [s for s in res.diagnostics["steps"] if s["status"] == "verified" and s["eps"] == res.diagnostics["eps"]]
+    assert chosen and chosen[0]["fragility"] <= 1e-3
+    with pytest.raises(SynthesisError, match="refine_steps"):
+        hinfsyn_regularised(P, refine_steps=-1)
