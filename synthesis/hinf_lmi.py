@@ -476,11 +476,11 @@ def hinfsyn_lmi(
     kind = _problem_kind(plant) if riccati_fallback else "lmi-only"
     early = None
     if kind == "rank-singular":
-        early = _alternative_route(plant, gamma_tol, REGULARISED_SHARE * time_limit)
+        early = _alternative_route(plant, kind, gamma_tol, REGULARISED_SHARE * time_limit)
         if early is not None:
             deadline = min(deadline, time.perf_counter() + LMI_SHARE_AFTER_REGULARISED * time_limit)
     elif kind == "regular":
-        early = _alternative_route(plant, gamma_tol, time_limit)
+        early = _alternative_route(plant, kind, gamma_tol, time_limit)
     elif kind == "axis-zeros":
         deadline = t_start + (1.0 - REGULARISED_SHARE) * time_limit
     other = "SCS" if solver != "SCS" else "CLARABEL"
@@ -568,7 +568,7 @@ def hinfsyn_lmi(
     if early is not None:  # a verified Riccati answer is never thrown away
         return _finish_alternative(early, certify, failures, None, gamma_mins, t_start, time_limit)
     if kind == "axis-zeros" and log.entries:
-        alt = _alternative_route(plant, gamma_tol, max(t_start + time_limit - time.perf_counter(), 1e-3))
+        alt = _alternative_route(plant, kind, gamma_tol, max(t_start + time_limit - time.perf_counter(), 1e-3))
         if alt is not None:
             return _finish_alternative(alt, certify, failures, None, gamma_mins, t_start, time_limit)
     retries = max(n_trials - 1, 0)
@@ -599,13 +599,10 @@ def _problem_kind(plant: GeneralizedPlant) -> str:
     return "axis-zeros" if regularity_defects(plant) else "regular"
 
 
-def _is_singular(plant: GeneralizedPlant) -> bool:
-    return _problem_kind(plant) != "regular"
-
-
-def _alternative_route(plant: GeneralizedPlant, gamma_tol: float, time_limit: float | None,
+def _alternative_route(plant: GeneralizedPlant, kind: str, gamma_tol: float, time_limit: float,
                        ) -> HinfResult | None:
-    """The verified Riccati controller: Glover-Doyle for a regular problem, regularised for a singular one.
+    """The verified Riccati controller: Glover-Doyle for a ``"regular"`` problem (:func:`_problem_kind`),
+    regularised otherwise.
 
     None when that route raises (no verified controller, budget exhausted); never an unverified result.
     """
@@ -613,8 +610,8 @@ def _alternative_route(plant: GeneralizedPlant, gamma_tol: float, time_limit: fl
     from .hinf_riccati import hinfsyn_riccati
 
     try:
-        if _is_singular(plant):
-            return hinfsyn_regularised(plant, gamma_tol=gamma_tol, time_limit=max(time_limit or 30.0, 1e-3))
+        if kind != "regular":
+            return hinfsyn_regularised(plant, gamma_tol=gamma_tol, time_limit=max(time_limit, 1e-3))
         return hinfsyn_riccati(plant, gamma_tol=gamma_tol, time_limit=time_limit)
     except SynthesisError:
         return None
