@@ -66,6 +66,22 @@ VERSION_TRANSFORMED = 2
 _EPS = np.finfo(float).eps
 
 
+def _lmi_margins(M_ld: np.ndarray, E: np.ndarray) -> tuple[float, float, float]:
+    """``(raw, scaled, error bound)`` of the LMI matrix ``M_ld`` (long double) with entrywise bound ``E``.
+
+    raw: ``lambda_min(-M)``; scaled: the same after the Jacobi congruence ``d``; the error bound adds
+    ``||d E d||_2``, the rounding of the scaled matrix to double and the backward error of ``eigvalsh``.
+    """
+    M = M_ld.astype(float)
+    raw = float(np.linalg.eigvalsh(-M)[0])
+    d = _jacobi(M)
+    Ms = (M_ld * d[:, None] * d[None, :]).astype(float)
+    Es = E * d[:, None] * d[None, :]
+    err = float(np.linalg.norm(Es, 2) + _EPS * np.linalg.norm(Ms, "fro")
+                + 4 * M.shape[0] * _EPS * np.linalg.norm(Ms, 2))
+    return raw, float(np.linalg.eigvalsh(-Ms)[0]), err
+
+
 @dataclass(frozen=True)
 class VerificationResult:
     """Outcome of an independent numpy re-check of a certificate.
@@ -215,15 +231,7 @@ class Certificate:
         except (OverflowError, SynthesisError):  # entries beyond the double range: not a proof
             nan = math.nan
             return nan, nan, nan, nan, nan, nan
-        M = N_ld.astype(float)
-        raw_lmi = float(np.linalg.eigvalsh(-M)[0])
-        d = _jacobi(M)
-        Ms = (N_ld * d[:, None] * d[None, :]).astype(float)
-        Es = E * d[:, None] * d[None, :]
-        dim = M.shape[0]
-        err = float(np.linalg.norm(Es, 2) + _EPS * np.linalg.norm(Ms, "fro")
-                    + 4 * dim * _EPS * np.linalg.norm(Ms, 2))
-        scaled_lmi = float(np.linalg.eigvalsh(-Ms)[0])
+        raw_lmi, scaled_lmi, err = _lmi_margins(N_ld, E)
         n = self.X.shape[0]
         if n == 0:
             return raw_lmi, math.inf, scaled_lmi, math.inf, err, 0.0
@@ -247,16 +255,8 @@ class Certificate:
             return self._transformed_margins()
         eps_ld = float(np.finfo(np.longdouble).eps)
         M_ld = lmi_matrix(self.kind, self.A, self.B, self.C, self.D, self.X, self.gamma, dtype=np.longdouble)
-        M = M_ld.astype(float)
-        raw_lmi = float(np.linalg.eigvalsh(-M)[0])
-        d = _jacobi(M)
-        Ms = (M_ld * d[:, None] * d[None, :]).astype(float)
-        Es = lmi_error_bound(self.kind, self.A, self.B, self.C, self.D, self.X, self.gamma, eps=eps_ld)
-        Es = Es * d[:, None] * d[None, :]
-        dim = M.shape[0]
-        err = float(np.linalg.norm(Es, 2) + _EPS * np.linalg.norm(Ms, "fro")
-                    + 4 * dim * _EPS * np.linalg.norm(Ms, 2))
-        scaled_lmi = float(np.linalg.eigvalsh(-Ms)[0])
+        E = lmi_error_bound(self.kind, self.A, self.B, self.C, self.D, self.X, self.gamma, eps=eps_ld)
+        raw_lmi, scaled_lmi, err = _lmi_margins(M_ld, E)
         n = self.X.shape[0]
         if n == 0:
             return raw_lmi, math.inf, scaled_lmi, math.inf, err, 0.0
