@@ -34,6 +34,7 @@ import control
 import numpy as np
 import scipy.linalg as sla
 
+from synthesis.certify_coords import controllable_basis
 from synthesis.lmi import balancing_scaling
 
 #: rank tolerance of the Kalman decomposition (relative, as :func:`mheli_sym.linearize.minimal_realization`)
@@ -42,10 +43,8 @@ KALMAN_RTOL = 1e-9
 
 def _orthobasis(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Orthonormal bases (n, r) and (n, n - r) of the controllable subspace of (a, b) and its complement."""
-    from .linearize import _krylov_basis
-
     n = a.shape[0]
-    q = _krylov_basis(a, b, KALMAN_RTOL)
+    q = controllable_basis(a, b, KALMAN_RTOL)
     if q.shape[1] == n:
         return q, np.zeros((n, 0))
     if q.shape[1] == 0:

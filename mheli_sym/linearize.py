@@ -20,6 +20,8 @@ from typing import Any
 import control
 import numpy as np
 
+from synthesis.certify_coords import controllable_basis
+
 from .errors import MheliError
 from .trim import OperatingPoint
 
@@ -160,29 +162,6 @@ def linearize(um, op: OperatingPoint, model: str = "full", inputs: str | None = 
                        model=model, inputs=inputs, x0=x0, u0=u0)
 
 
-def _krylov_basis(a: np.ndarray, b: np.ndarray, rtol: float) -> np.ndarray:
-    """Orthonormal basis (n, r) of the controllable subspace of (a, b), by orthogonal Krylov steps."""
-    n = a.shape[0]
-    q = np.zeros((n, 0))
-    w = b
-    scale = max(np.linalg.norm(a, 2), 1.0)
-    first = True
-    while q.shape[1] < n:
-        for _ in range(2):  # re-orthogonalise
-            w = w - q @ (q.T @ w)
-        if w.size == 0:
-            break
-        uu, s, _ = np.linalg.svd(w, full_matrices=False)
-        ref = max(np.linalg.norm(b, 2), 1e-300) if first else scale
-        r = int(np.sum(s > rtol * ref))
-        if r == 0:
-            break
-        q = np.hstack([q, uu[:, :r]])
-        w = a @ uu[:, :r]
-        first = False
-    return q
-
-
 def minimal_realization(sys: control.StateSpace, rtol: float = 1e-9) -> control.StateSpace:
     """Remove uncontrollable then unobservable states by orthogonal projection (Kalman decomposition).
 
@@ -196,9 +175,9 @@ def minimal_realization(sys: control.StateSpace, rtol: float = 1e-9) -> control.
     control.StateSpace with the same transfer function, input and output names, states ``xm1..xmr``.
     """
     a, b, c, d = (np.asarray(m, dtype=float) for m in (sys.A, sys.B, sys.C, sys.D))
-    qc = _krylov_basis(a, b, rtol)
+    qc = controllable_basis(a, b, rtol)
     a, b, c = qc.T @ a @ qc, qc.T @ b, c @ qc
-    qo = _krylov_basis(a.T, c.T, rtol)
+    qo = controllable_basis(a.T, c.T, rtol)
     a, b, c = qo.T @ a @ qo, qo.T @ b, c @ qo
     return control.ss(a, b, c, d, states=[f"xm{i + 1}" for i in range(a.shape[0])],
                       inputs=list(sys.input_labels), outputs=list(sys.output_labels), name=sys.name)

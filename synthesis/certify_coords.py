@@ -52,7 +52,7 @@ import scipy.linalg as sla
 
 from .errors import SynthesisError
 
-__all__ = ["transformed_data", "exact_transformed_lmi", "kalman_coordinates", "balanced_coordinates",
+__all__ = ["controllable_basis", "transformed_data", "exact_transformed_lmi", "kalman_coordinates", "balanced_coordinates",
            "accurate_transformed_system", "lift_minimal_x", "KALMAN_RTOL"]
 
 #: relative rank tolerance of the Kalman (staircase) decomposition
@@ -75,8 +75,12 @@ def transformed_data(A, B, C, S, W) -> tuple[np.ndarray, np.ndarray, np.ndarray,
 # Kalman coordinates
 
 
-def _krylov_basis(a: np.ndarray, b: np.ndarray, rtol: float) -> np.ndarray:
-    """Orthonormal basis (n, r) of the controllable subspace of (a, b), by orthogonal Krylov steps."""
+def controllable_basis(a: np.ndarray, b: np.ndarray, rtol: float) -> np.ndarray:
+    """Orthonormal basis (n, r) of the controllable subspace of (a, b), by orthogonal Krylov steps.
+
+    A singular value of a Krylov block counts when above ``rtol ||b||`` (first block) or
+    ``rtol max(||a||, 1)`` (later blocks). Also used by ``mheli_sym.linearize.minimal_realization``.
+    """
     n = a.shape[0]
     q = np.zeros((n, 0))
     w = b
@@ -140,11 +144,11 @@ def kalman_coordinates(A, B, C, rtol: float = KALMAN_RTOL):
     n = A.shape[0]
     t = state_scaling(A, B, C)
     As, Bs, Cs = A * t[None, :] / t[:, None], B / t[:, None], C * t[None, :]
-    qc = _krylov_basis(As, Bs, rtol)
+    qc = controllable_basis(As, Bs, rtol)
     nc = qc.shape[1]
     Uc = _complete(qc)
     Acc, Ccc = qc.T @ As @ qc, Cs @ qc
-    qo = _krylov_basis(Acc.T, Ccc.T, rtol) if nc else np.zeros((0, 0))
+    qo = controllable_basis(Acc.T, Ccc.T, rtol) if nc else np.zeros((0, 0))
     Uo = _complete(qo) if nc else np.zeros((0, 0))
     U = Uc @ sla.block_diag(Uo, np.eye(n - nc))
     Q, R = np.linalg.qr(U)  # re-orthonormalise (same nested subspaces: R is triangular)
